@@ -1,0 +1,21 @@
+"""hybrid: declare hybrid automata, simulate them with exact event localisation.
+
+>>> import hybrid
+>>> m = hybrid.Automaton("decay", states=["x"], params={"k": 1.0},
+...     modes=[hybrid.Mode("on", {"x": "-k*x"})], transitions=[],
+...     initial={"mode": "on", "state": {"x": 1.0}})
+>>> round(hybrid.simulate(m, 1.0, rtol=1e-10).final_state["x"], 6)
+0.367879
+"""
+
+from .errors import ModelError, SimulationError
+from .expr import symbols
+from .graph import draw, to_dot
+from .io import dump, dumps, load
+from .model import Automaton, Mode, Transition, from_dict
+from .simulate import simulate
+from .trajectory import HybridTrajectory, Jump
+
+__all__ = ["Automaton", "Mode", "Transition", "HybridTrajectory", "Jump", "ModelError", "SimulationError",
+           "simulate", "load", "dump", "dumps", "from_dict", "to_dot", "draw", "symbols"]
+__version__ = "0.1.0"

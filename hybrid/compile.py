@@ -1,0 +1,199 @@
+"""From an automaton's text to CasADi: parsing (validation) and compiled functions.
+
+Every function of a mode takes the same input vector
+``z = [t, continuous states, discrete states, parameters (arrays flattened)]``
+so that one numpy buffer feeds them all through CasADi's ``Function.buffer()``
+interface (about a microsecond a call, against ~50 us for a plain call with
+numpy arguments, which would dominate the simulation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from .errors import ModelError
+from .expr import BoolExpr, Relation, Scope, parse_condition, parse_number, relations
+
+if TYPE_CHECKING:
+    from .model import Automaton
+
+
+@dataclass
+class TransitionInfo:
+    """One concrete transition (a family is expanded to one per index)."""
+
+    number: int               # position among all concrete transitions
+    template: int             # position in automaton.transitions
+    family_index: int | None
+    name: str
+    source: str
+    target: str
+    priority: int
+    guard: BoolExpr
+    reset: ca.SX              # new values of all states (continuous then discrete)
+
+
+@dataclass
+class ModeInfo:
+    name: str
+    number: int
+    terminal: bool
+    flow: ca.SX               # derivatives of the continuous states
+    outputs: dict[str, ca.SX]
+    invariant: BoolExpr | None
+    transitions: list[TransitionInfo]
+    relations: list[Relation] = field(default_factory=list)
+
+
+@dataclass
+class Analysis:
+    z: ca.SX                  # the input vector of every compiled function
+    names: list[str]          # names of z's entries
+    n_continuous: int
+    n_discrete: int
+    param_slices: dict[str, slice]
+    modes: dict[str, ModeInfo]
+    transitions: list[TransitionInfo]
+
+
+def analyse(automaton: "Automaton") -> Analysis:
+    """Parse every expression of the automaton; raises ModelError on any problem."""
+    t = ca.SX.sym("t")
+    state_syms = {s: ca.SX.sym(s) for s in automaton.states}
+    discrete_syms = {s: ca.SX.sym(s) for s in automaton.discrete}
+    scalar_params: dict[str, ca.SX] = {}
+    arrays: dict[str, list[ca.SX]] = {}
+    param_slices: dict[str, slice] = {}
+    z_parts = [t, *state_syms.values(), *discrete_syms.values()]
+    names = ["t", *state_syms, *discrete_syms]
+    for pname, value in automaton.params.items():
+        start = len(z_parts)
+        if isinstance(value, tuple):
+            arrays[pname] = [ca.SX.sym(f"{pname}[{k}]") for k in range(len(value))]
+            z_parts.extend(arrays[pname])
+            names.extend(f"{pname}[{k}]" for k in range(len(value)))
+        else:
+            scalar_params[pname] = ca.SX.sym(pname)
+            z_parts.append(scalar_params[pname])
+            names.append(pname)
+        param_slices[pname] = slice(start, len(z_parts))
+    z = ca.vertcat(*z_parts)
+    base = {"t": t, **state_syms, **discrete_syms, **scalar_params}
+    all_states = list(automaton.states) + list(automaton.discrete)
+    current = {**state_syms, **discrete_syms}
+
+    modes: dict[str, ModeInfo] = {}
+    for number, mode in enumerate(automaton.modes):
+        where = f"mode '{mode.name}'"
+        scope = Scope(names=dict(base), arrays=arrays)
+        outputs: dict[str, ca.SX] = {}
+        for oname, text in mode.outputs.items():
+            outputs[oname] = parse_number(text, scope, f"{where}, output '{oname}'")
+            scope.names[oname] = outputs[oname]
+        flow = [parse_number(mode.flow[s], scope, f"{where}, flow of '{s}'") if s in mode.flow else ca.SX(0.0)
+                for s in automaton.states]
+        invariant = None
+        if mode.invariant is not None:
+            invariant = parse_condition(mode.invariant, scope, f"{where}, invariant")
+        modes[mode.name] = ModeInfo(mode.name, number, mode.terminal, ca.vertcat(*flow) if flow else ca.SX(0, 1),
+                                    outputs, invariant, [])
+
+    transitions: list[TransitionInfo] = []
+    for template, tr in enumerate(automaton.transitions):
+        source = modes[tr.source]
+        indices: list[int | None] = [None]
+        index_name = None
+        if tr.foreach is not None:
+            (index_name, over), = tr.foreach.items()
+            count = len(automaton.params[over]) if isinstance(over, str) else int(over)
+            indices = list(range(count))
+        for k in indices:
+            scope = Scope(names=dict(base), arrays=arrays)
+            scope.names.update(source.outputs)
+            label = tr.name if k is None else f"{tr.name}[{k}]"
+            if k is not None:
+                scope.names[index_name] = ca.SX(float(k))
+            where = f"transition '{label}'"
+            guard = parse_condition(tr.guard, scope, f"{where}, guard")
+            new_values = []
+            for s in all_states:
+                if s in tr.reset:
+                    new_values.append(parse_number(tr.reset[s], scope, f"{where}, reset of '{s}'"))
+                else:
+                    new_values.append(current[s])
+            info = TransitionInfo(len(transitions), template, k, label, tr.source, tr.target, tr.priority,
+                                  guard, ca.vertcat(*new_values) if new_values else ca.SX(0, 1))
+            transitions.append(info)
+            source.transitions.append(info)
+
+    for info in modes.values():
+        seen: dict[tuple[str, str], Relation] = {}
+        conditions = ([info.invariant] if info.invariant is not None else []) + [tr.guard for tr in info.transitions]
+        for cond in conditions:
+            for rel in relations(cond):
+                seen.setdefault((rel.kind, str(rel.g)), rel)
+        info.relations = list(seen.values())
+
+    return Analysis(z, names, len(state_syms), len(discrete_syms), param_slices, modes, transitions)
+
+
+def parameter_vector(automaton: "Automaton", analysis: Analysis, overrides: dict[str, Any] | None = None) -> np.ndarray:
+    """The parameter part of z, from the automaton's values and optional overrides."""
+    values = dict(automaton.params)
+    for key, value in (overrides or {}).items():
+        if key not in values:
+            raise ModelError(f"params: unknown parameter '{key}' (known: {', '.join(values) or 'none'})")
+        from .model import _param_value
+        new = _param_value(key, value)
+        if isinstance(new, tuple) != isinstance(values[key], tuple) or (
+                isinstance(new, tuple) and len(new) != len(values[key])):
+            raise ModelError(f"params: '{key}' must keep its shape (use automaton.with_params to change an array's length)")
+        values[key] = new
+    out = []
+    for key in automaton.params:
+        value = values[key]
+        out.extend(value if isinstance(value, tuple) else (value,))
+    return np.asarray(out, dtype=float)
+
+
+class Compiled:
+    """CasADi Functions of an automaton, built once and cached on it."""
+
+    def __init__(self, analysis: Analysis) -> None:
+        self.analysis = analysis
+        z = analysis.z
+        self.flow: dict[str, ca.Function] = {}
+        self.relations: dict[str, ca.Function] = {}
+        self.outputs: dict[str, ca.Function] = {}
+        for name, info in analysis.modes.items():
+            self.flow[name] = ca.Function(f"flow_{info.number}", [z], [ca.cse(info.flow)])
+            rel = ca.vertcat(*[r.g for r in info.relations]) if info.relations else ca.SX(0, 1)
+            self.relations[name] = ca.Function(f"relations_{info.number}", [z], [ca.cse(rel)])
+            out = ca.vertcat(*info.outputs.values()) if info.outputs else ca.SX(0, 1)
+            self.outputs[name] = ca.Function(f"outputs_{info.number}", [z], [ca.cse(out)])
+        self.reset = [ca.Function(f"reset_{tr.number}", [z], [ca.cse(tr.reset)]) for tr in analysis.transitions]
+
+
+def compiled(automaton: "Automaton") -> Compiled:
+    cache = automaton._cache
+    if "compiled" not in cache:
+        cache["compiled"] = Compiled(cache["analysis"])
+    return cache["compiled"]
+
+
+class Evaluator:
+    """Fast evaluation of compiled functions on one shared input buffer ``z``."""
+
+    def __init__(self, function: ca.Function, z: np.ndarray) -> None:
+        self.out = np.zeros(function.nnz_out(0))
+        self._buffer, self._eval = function.buffer()
+        self._buffer.set_arg(0, memoryview(z))
+        self._buffer.set_res(0, memoryview(self.out))
+
+    def __call__(self) -> np.ndarray:
+        self._eval()
+        return self.out

@@ -1,0 +1,501 @@
+"""Expressions: whitelisted parsing of text into CasADi SX, and SX back to text.
+
+CasADi SX is the one symbolic representation of the library.  A model keeps
+each expression as *text* (that is what a model file holds and what makes the
+TOML/JSON round trip exact); expressions built from CasADi symbols in Python
+are printed to the same text grammar.  Text is parsed with :mod:`ast` and a
+whitelist; nothing is ever evaluated by Python.
+
+Numeric expressions become ``casadi.SX`` scalars.  Boolean conditions (guards
+and invariants) become a small tree of :class:`Relation` atoms joined by
+``and``/``or``/``not``, which the simulator needs in that form: every relation
+is one zero-crossing function.
+
+>>> import casadi as ca
+>>> x, v = symbols("x v")
+>>> to_text(-0.8 * v)
+'(-0.8*v)'
+>>> scope = Scope(names={"x": x, "v": v})
+>>> cond = parse("x <= 0 and v < 0", scope, where="guard")
+>>> [str(r.g) for r in relations(cond)]
+['x', 'v']
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Union
+
+import casadi as ca
+import numpy as np
+
+from .errors import ModelError
+
+#: Functions a model expression may call, with their arity (None: two or more).
+FUNCTIONS: dict[str, int | None] = {
+    "sin": 1, "cos": 1, "tan": 1, "asin": 1, "acos": 1, "atan": 1,
+    "atan2": 2, "sinh": 1, "cosh": 1, "tanh": 1, "exp": 1, "log": 1,
+    "sqrt": 1, "abs": 1, "sign": 1, "floor": 1, "ceil": 1,
+    "min": None, "max": None, "hypot": 2,
+}
+#: Names with a fixed meaning in every expression.
+CONSTANTS: dict[str, float] = {"pi": math.pi}
+RESERVED = frozenset(FUNCTIONS) | frozenset(CONSTANTS) | {"t", "True", "False", "and", "or", "not", "if", "else"}
+
+_UNARY_SX: dict[str, Callable[[ca.SX], ca.SX]] = {
+    "sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "asin": ca.asin,
+    "acos": ca.acos, "atan": ca.atan, "sinh": ca.sinh, "cosh": ca.cosh,
+    "tanh": ca.tanh, "exp": ca.exp, "log": ca.log, "sqrt": ca.sqrt,
+    "abs": ca.fabs, "sign": ca.sign, "floor": ca.floor, "ceil": ca.ceil,
+}
+
+
+def symbols(names: str | Sequence[str]) -> tuple[ca.SX, ...]:
+    """CasADi symbols to build expressions in Python.
+
+    >>> x, v = symbols("x v")
+    >>> str(x * v)
+    '(x*v)'
+    """
+    if isinstance(names, str):
+        names = names.replace(",", " ").split()
+    return tuple(ca.SX.sym(name) for name in names)
+
+
+# ---------------------------------------------------------------- booleans
+
+
+@dataclass(frozen=True, eq=False)
+class Relation:
+    """One comparison, normalised to a zero-crossing function ``g``.
+
+    ``kind`` is ``"le"`` (holds iff g <= 0; ``a < b``, ``a <= b``, ``a > b``
+    and ``a >= b`` all become this), ``"eq"`` (g == 0) or ``"ne"`` (g != 0).
+    Strict and non-strict relations differ only on the boundary, a set the
+    event semantics treats with a tolerance anyway (docs/semantics.md).
+    """
+
+    g: ca.SX
+    kind: str
+    text: str
+
+    def to_sx(self) -> ca.SX:
+        if self.kind == "le":
+            return self.g <= 0
+        if self.kind == "eq":
+            return self.g == 0
+        return self.g != 0
+
+
+@dataclass(frozen=True, eq=False)
+class And:
+    items: tuple["BoolExpr", ...]
+
+    def to_sx(self) -> ca.SX:
+        out = self.items[0].to_sx()
+        for item in self.items[1:]:
+            out = ca.logic_and(out, item.to_sx())
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Or:
+    items: tuple["BoolExpr", ...]
+
+    def to_sx(self) -> ca.SX:
+        out = self.items[0].to_sx()
+        for item in self.items[1:]:
+            out = ca.logic_or(out, item.to_sx())
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Not:
+    item: "BoolExpr"
+
+    def to_sx(self) -> ca.SX:
+        return ca.logic_not(self.item.to_sx())
+
+
+@dataclass(frozen=True, eq=False)
+class Const:
+    value: bool
+
+    def to_sx(self) -> ca.SX:
+        return ca.SX(1.0 if self.value else 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class IfElse:
+    cond: "BoolExpr"
+    then: "BoolExpr"
+    other: "BoolExpr"
+
+    def to_sx(self) -> ca.SX:
+        return ca.if_else(self.cond.to_sx(), self.then.to_sx(), self.other.to_sx())
+
+
+BoolExpr = Union[Relation, And, Or, Not, Const, IfElse]
+Parsed = Union[ca.SX, Relation, And, Or, Not, Const, IfElse]
+
+
+def is_bool(value: object) -> bool:
+    return isinstance(value, (Relation, And, Or, Not, Const, IfElse))
+
+
+def relations(node: BoolExpr) -> list[Relation]:
+    """The relation atoms of a condition, in reading order."""
+    if isinstance(node, Relation):
+        return [node]
+    if isinstance(node, (And, Or)):
+        return [r for item in node.items for r in relations(item)]
+    if isinstance(node, Not):
+        return relations(node.item)
+    if isinstance(node, IfElse):
+        return relations(node.cond) + relations(node.then) + relations(node.other)
+    return []
+
+
+def truth_function(node: BoolExpr, index: Mapping[int, int]) -> Callable[[np.ndarray], bool]:
+    """Compile a condition to a function of the truth vector of its relations.
+
+    ``index`` maps ``id(relation)`` to its position in the truth vector.
+    """
+    if isinstance(node, Relation):
+        k = index[id(node)]
+        return lambda truth: bool(truth[k])
+    if isinstance(node, And):
+        parts = [truth_function(item, index) for item in node.items]
+        return lambda truth: all(p(truth) for p in parts)
+    if isinstance(node, Or):
+        parts = [truth_function(item, index) for item in node.items]
+        return lambda truth: any(p(truth) for p in parts)
+    if isinstance(node, Not):
+        inner = truth_function(node.item, index)
+        return lambda truth: not inner(truth)
+    if isinstance(node, IfElse):
+        c, a, b = (truth_function(n, index) for n in (node.cond, node.then, node.other))
+        return lambda truth: a(truth) if c(truth) else b(truth)
+    value = bool(node.value)
+    return lambda truth: value
+
+
+# ------------------------------------------------------------------ parsing
+
+
+@dataclass
+class Scope:
+    """What the names of an expression mean.
+
+    ``names`` maps a scalar name to its SX (states, scalar parameters, ``t``,
+    outputs, family indices); ``arrays`` maps a parameter-array name to its
+    element symbols, which expressions index as ``name[expr]``.
+    """
+
+    names: Mapping[str, ca.SX]
+    arrays: Mapping[str, Sequence[ca.SX]] = field(default_factory=dict)
+    # Cache so that `h[i]` written many times is one shared SX node.
+    _selects: dict[tuple[str, str], ca.SX] = field(default_factory=dict)
+
+
+class _Parser:
+    def __init__(self, text: str, scope: Scope, where: str) -> None:
+        self.text = text
+        self.scope = scope
+        self.where = where
+
+    def fail(self, node: ast.AST | None, problem: str) -> ModelError:
+        if node is not None and hasattr(node, "col_offset"):
+            piece = ast.get_source_segment(self.text, node) or ast.dump(node)
+            return ModelError(
+                f"{self.where}: {problem}: '{piece}' at column {node.col_offset + 1} "
+                f"of expression '{self.text}'"
+            )
+        return ModelError(f"{self.where}: {problem} in expression '{self.text}'")
+
+    def numeric(self, node: ast.AST, what: str = "a number") -> ca.SX:
+        value = self.visit(node)
+        if is_bool(value):
+            raise self.fail(node, f"a condition is used where {what} is expected "
+                                  "(write 'a if condition else b')")
+        return value
+
+    def boolean(self, node: ast.AST) -> BoolExpr:
+        value = self.visit(node)
+        if not is_bool(value):
+            raise self.fail(node, "a number is used where a condition is expected")
+        return value
+
+    def visit(self, node: ast.AST) -> Parsed:
+        if isinstance(node, ast.Expression):
+            return self.visit(node.body)
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool):
+                return Const(node.value)
+            if isinstance(node.value, (int, float)):
+                if not math.isfinite(float(node.value)):
+                    raise self.fail(node, "non-finite constant")
+                return ca.SX(float(node.value))
+            raise self.fail(node, f"constants of type {type(node.value).__name__} are not allowed")
+        if isinstance(node, ast.Name):
+            return self.name(node)
+        if isinstance(node, ast.BinOp):
+            left = self.numeric(node.left)
+            right = self.numeric(node.right)
+            op = type(node.op)
+            if op is ast.Add:
+                return left + right
+            if op is ast.Sub:
+                return left - right
+            if op is ast.Mult:
+                return left * right
+            if op is ast.Div:
+                return left / right
+            if op is ast.Pow:
+                return left ** right
+            raise self.fail(node, f"operator '{_OP_NAMES.get(op, op.__name__)}' is not allowed")
+        if isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.Not):
+                return Not(self.boolean(node.operand))
+            if isinstance(node.op, ast.USub):
+                return -self.numeric(node.operand)
+            if isinstance(node.op, ast.UAdd):
+                return self.numeric(node.operand)
+            raise self.fail(node, "operator '~' is not allowed")
+        if isinstance(node, ast.BoolOp):
+            items = tuple(self.boolean(v) for v in node.values)
+            return And(items) if isinstance(node.op, ast.And) else Or(items)
+        if isinstance(node, ast.Compare):
+            return self.compare(node)
+        if isinstance(node, ast.IfExp):
+            cond = self.boolean(node.test)
+            then = self.visit(node.body)
+            other = self.visit(node.orelse)
+            if is_bool(then) and is_bool(other):
+                return IfElse(cond, then, other)
+            if is_bool(then) or is_bool(other):
+                raise self.fail(node, "both branches of 'a if c else b' must be numbers, or both conditions")
+            return ca.if_else(cond.to_sx(), then, other)
+        if isinstance(node, ast.Call):
+            return self.call(node)
+        if isinstance(node, ast.Subscript):
+            return self.subscript(node)
+        if isinstance(node, ast.Attribute):
+            raise self.fail(node, "attribute access is not allowed")
+        if isinstance(node, ast.Lambda):
+            raise self.fail(node, "lambda is not allowed")
+        raise self.fail(node, f"{type(node).__name__} is not allowed")
+
+    def name(self, node: ast.Name) -> ca.SX:
+        key = node.id
+        if key in self.scope.names:
+            return self.scope.names[key]
+        if key in CONSTANTS:
+            return ca.SX(CONSTANTS[key])
+        if key in self.scope.arrays:
+            raise self.fail(node, f"parameter array '{key}' must be indexed, as {key}[i]")
+        if key in FUNCTIONS:
+            raise self.fail(node, f"function '{key}' must be called")
+        raise self.fail(node, "unknown name")
+
+    def compare(self, node: ast.Compare) -> BoolExpr:
+        parts: list[BoolExpr] = []
+        left_node = node.left
+        left = self.numeric(left_node, "a number on each side of a comparison")
+        for op, right_node in zip(node.ops, node.comparators):
+            right = self.numeric(right_node, "a number on each side of a comparison")
+            text = ast.get_source_segment(self.text, node) or self.text
+            if isinstance(op, (ast.Lt, ast.LtE)):
+                parts.append(Relation(left - right, "le", text))
+            elif isinstance(op, (ast.Gt, ast.GtE)):
+                parts.append(Relation(right - left, "le", text))
+            elif isinstance(op, ast.Eq):
+                parts.append(Relation(left - right, "eq", text))
+            elif isinstance(op, ast.NotEq):
+                parts.append(Relation(left - right, "ne", text))
+            else:
+                raise self.fail(node, f"comparison '{type(op).__name__}' is not allowed")
+            left = right
+        return parts[0] if len(parts) == 1 else And(tuple(parts))
+
+    def call(self, node: ast.Call) -> ca.SX:
+        if not isinstance(node.func, ast.Name):
+            raise self.fail(node.func, "only the whitelisted functions may be called")
+        fname = node.func.id
+        if fname not in FUNCTIONS:
+            raise self.fail(node.func, f"call of '{fname}' is not allowed (allowed: {', '.join(sorted(FUNCTIONS))})")
+        if node.keywords:
+            raise self.fail(node, "keyword arguments are not allowed")
+        if any(isinstance(a, ast.Starred) for a in node.args):
+            raise self.fail(node, "starred arguments are not allowed")
+        arity = FUNCTIONS[fname]
+        if arity is None and len(node.args) < 2:
+            raise self.fail(node, f"'{fname}' takes two or more arguments")
+        if arity is not None and len(node.args) != arity:
+            raise self.fail(node, f"'{fname}' takes {arity} argument{'s' if arity > 1 else ''}")
+        args = [self.numeric(a) for a in node.args]
+        if fname in _UNARY_SX:
+            return _UNARY_SX[fname](args[0])
+        if fname == "atan2":
+            return ca.atan2(args[0], args[1])
+        if fname == "hypot":
+            return ca.hypot(args[0], args[1])
+        fold = ca.fmin if fname == "min" else ca.fmax
+        out = args[0]
+        for a in args[1:]:
+            out = fold(out, a)
+        return out
+
+    def subscript(self, node: ast.Subscript) -> ca.SX:
+        if not isinstance(node.value, ast.Name) or node.value.id not in self.scope.arrays:
+            raise self.fail(node, "only parameter arrays may be subscripted")
+        if isinstance(node.slice, (ast.Slice, ast.Tuple)):
+            raise self.fail(node, "a parameter array takes one index")
+        array_name = node.value.id
+        elements = self.scope.arrays[array_name]
+        index = self.numeric(node.slice, "an index")
+        if index.is_constant():
+            value = float(ca.evalf(index))
+            k = int(round(value))
+            if abs(value - k) > 1e-12 or not 0 <= k < len(elements):
+                raise self.fail(node, f"index {value:g} is outside 0..{len(elements) - 1} of '{array_name}'")
+            return elements[k]
+        key = (array_name, str(index))
+        if key not in self.scope._selects:
+            # A symbolic index (a discrete state): the element whose position equals
+            # the index, NaN outside the array so that a bad index cannot pass silently.
+            picked = ca.SX(0.0)
+            in_range = ca.SX(0.0)
+            for k, element in enumerate(elements):
+                hit = index == k
+                picked = picked + ca.if_else(hit, element, 0.0)
+                in_range = in_range + hit
+            self.scope._selects[key] = ca.if_else(in_range > 0, picked, np.nan)
+        return self.scope._selects[key]
+
+
+_OP_NAMES = {ast.Mod: "%", ast.FloorDiv: "//", ast.MatMult: "@", ast.BitAnd: "&",
+             ast.BitOr: "|", ast.BitXor: "^", ast.LShift: "<<", ast.RShift: ">>"}
+
+
+def parse(text: str, scope: Scope, where: str) -> Parsed:
+    """Parse ``text`` into an SX (a number) or a condition tree.
+
+    Raises :class:`ModelError` naming ``where``, the offending piece and its
+    column for anything outside the whitelist.
+    """
+    if not isinstance(text, str):
+        raise ModelError(f"{where}: expected an expression as text, got {type(text).__name__}")
+    if not text.strip():
+        raise ModelError(f"{where}: empty expression")
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        col = f" at column {exc.offset}" if exc.offset else ""
+        raise ModelError(f"{where}: syntax error{col} in expression '{text}': {exc.msg}") from None
+    parser = _Parser(text.strip(), scope, where)
+    return parser.visit(tree)
+
+
+def parse_number(text: str, scope: Scope, where: str) -> ca.SX:
+    value = parse(text, scope, where)
+    if is_bool(value):
+        raise ModelError(f"{where}: expected a number, got the condition '{text}'")
+    return value
+
+
+def parse_condition(text: str, scope: Scope, where: str) -> BoolExpr:
+    value = parse(text, scope, where)
+    if not is_bool(value):
+        raise ModelError(f"{where}: '{text}' is not a boolean condition (a guard or "
+                         "invariant needs a comparison such as 'x <= 0')")
+    return value
+
+
+# ----------------------------------------------------------------- printing
+
+_BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/",
+           ca.OP_POW: "**", ca.OP_CONSTPOW: "**", ca.OP_LT: "<", ca.OP_LE: "<=",
+           ca.OP_EQ: "==", ca.OP_NE: "!=", ca.OP_AND: "and", ca.OP_OR: "or"}
+_CALLS = {ca.OP_SIN: "sin", ca.OP_COS: "cos", ca.OP_TAN: "tan", ca.OP_ASIN: "asin",
+          ca.OP_ACOS: "acos", ca.OP_ATAN: "atan", ca.OP_SINH: "sinh", ca.OP_COSH: "cosh",
+          ca.OP_TANH: "tanh", ca.OP_EXP: "exp", ca.OP_LOG: "log", ca.OP_SQRT: "sqrt",
+          ca.OP_FABS: "abs", ca.OP_SIGN: "sign", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil",
+          ca.OP_FMIN: "min", ca.OP_FMAX: "max", ca.OP_ATAN2: "atan2", ca.OP_HYPOT: "hypot"}
+
+
+def _print_sx(expr: ca.SX, memo: dict[int, str]) -> str:
+    key = expr.element_hash()
+    if key in memo:
+        return memo[key]
+    if expr.is_constant():
+        value = float(ca.evalf(expr))
+        if not math.isfinite(value):
+            raise ModelError(f"expression contains the non-finite constant {value}")
+        out = repr(value) if value >= 0 else f"({value!r})"
+    elif expr.is_symbolic():
+        out = expr.name()
+    else:
+        op = expr.op()
+        deps = [_print_sx(expr.dep(i), memo) for i in range(expr.n_dep())]
+        if op in _BINARY:
+            out = f"({deps[0]} {_BINARY[op]} {deps[1]})" if op in (ca.OP_AND, ca.OP_OR, ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE) \
+                else f"({deps[0]}{_BINARY[op]}{deps[1]})"
+        elif op in _CALLS:
+            out = f"{_CALLS[op]}({', '.join(deps)})"
+        elif op == ca.OP_NEG:
+            out = f"(-{deps[0]})"
+        elif op == ca.OP_SQ:
+            out = f"({deps[0]}**2)"
+        elif op == ca.OP_TWICE:
+            out = f"(2*{deps[0]})"
+        elif op == ca.OP_INV:
+            out = f"(1/{deps[0]})"
+        elif op == ca.OP_NOT:
+            out = f"(not {deps[0]})"
+        elif op == ca.OP_IF_ELSE_ZERO:
+            out = f"({deps[1]} if {deps[0]} else 0)"
+        else:
+            raise ModelError(f"expression '{expr}' uses a CasADi operation (code {op}) "
+                             "that model files cannot express")
+    memo[key] = out
+    return out
+
+
+def to_text(value: object, where: str = "expression") -> str:
+    """The canonical text of an expression given as text, number, bool or SX."""
+    if isinstance(value, str):
+        if not value.strip():
+            raise ModelError(f"{where}: empty expression")
+        return value.strip()
+    if isinstance(value, bool):
+        return "True" if value else "False"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        number = float(value)
+        if not math.isfinite(number):
+            raise ModelError(f"{where}: non-finite value {number}")
+        return repr(number)
+    if isinstance(value, (ca.SX, ca.SXElem)):
+        sx = ca.SX(value)
+        if not sx.is_scalar():
+            raise ModelError(f"{where}: expected a scalar expression, got shape {sx.shape}")
+        try:
+            text = _print_sx(sx, {})
+        except ModelError as exc:
+            raise ModelError(f"{where}: {exc}") from None
+        return text[1:-1] if text.startswith("(") and _balanced(text[1:-1]) else text
+    raise ModelError(f"{where}: cannot use a {type(value).__name__} as an expression "
+                     "(give text, a number or a CasADi SX)")
+
+
+def _balanced(text: str) -> bool:
+    depth = 0
+    for ch in text:
+        depth += ch == "("
+        depth -= ch == ")"
+        if depth < 0:
+            return False
+    return depth == 0

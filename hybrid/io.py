@@ -1,0 +1,63 @@
+"""Model files: TOML and JSON, read and written exactly (no code is ever run).
+
+A model file is the plain data of :meth:`Automaton.to_dict`.  Reading uses
+:mod:`tomllib` / :mod:`json`; writing TOML uses ``tomli_w`` (the standard
+library reads TOML but cannot write it).
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+from .errors import ModelError
+from .model import Automaton, from_dict
+
+
+def _format(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".json"):
+        raise ModelError(f"{path}: model files are .toml or .json, not '{suffix or 'no extension'}'")
+    return suffix[1:]
+
+
+def load(path: str | Path) -> Automaton:
+    """Read an automaton from a ``.toml`` or ``.json`` file.
+
+    Errors name the file and the key: ``ModelError("m.toml: modes[0]: ...")``.
+    """
+    path = Path(path)
+    kind = _format(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text) if kind == "toml" else json.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{path}: not valid TOML: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}") from None
+    return from_dict(data, where=str(path))
+
+
+def dumps(automaton: Automaton, kind: str = "toml") -> str:
+    """The text of a model file (``kind`` "toml" or "json")."""
+    data = automaton.to_dict()
+    if kind == "json":
+        return json.dumps(data, indent=2) + "\n"
+    if kind != "toml":
+        raise ModelError(f"dumps: unknown format '{kind}' (toml or json)")
+    import tomli_w
+
+    return tomli_w.dumps(data, multiline_strings=False)
+
+
+def dump(automaton: Automaton, path: str | Path) -> None:
+    """Write an automaton to ``.toml`` or ``.json`` (``load`` gives it back equal)."""
+    path = Path(path)
+    text = dumps(automaton, _format(path))
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)

@@ -1,0 +1,446 @@
+"""The model: modes, transitions and the automaton, as immutable values.
+
+>>> import hybrid
+>>> ball = hybrid.Automaton(
+...     name="ball", states=["x", "v"], params={"g": 9.81, "e": 0.8},
+...     modes=[hybrid.Mode("fly", flow={"x": "v", "v": "-g"}, invariant="x >= 0")],
+...     transitions=[hybrid.Transition("fly", "fly", guard="x <= 0 and v < 0",
+...                                    reset={"v": "-e*v"}, label="bounce")],
+...     initial={"mode": "fly", "state": {"x": 1.0, "v": 0.0}})
+>>> ball.with_params(e=0.5).params["e"]
+0.5
+>>> sorted(ball.graph().nodes)
+['fly']
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import networkx as nx
+
+from .errors import ModelError
+from .expr import RESERVED, to_text
+
+ParamValue = float | tuple[float, ...]
+
+
+class FrozenMap(Mapping):
+    """A read-only, hashable mapping that keeps insertion order."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping | Sequence[tuple[str, Any]] | None = None) -> None:
+        object.__setattr__(self, "_data", dict(data or {}))
+
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._data.items()))
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Mapping):
+            return list(self.items()) == list(other.items()) if isinstance(other, FrozenMap) \
+                else dict(self._data) == dict(other)
+        return NotImplemented
+
+    def __repr__(self) -> str:
+        return repr(self._data)
+
+    def __reduce__(self):  # picklable for process pools (never used for model files)
+        return (FrozenMap, (self._data,))
+
+
+def _expressions(mapping: Mapping | None, where: str) -> FrozenMap:
+    if mapping is None:
+        return FrozenMap()
+    if not isinstance(mapping, Mapping):
+        raise ModelError(f"{where}: expected a mapping of name -> expression, got {type(mapping).__name__}")
+    out = {}
+    for key, value in mapping.items():
+        if not isinstance(key, str):
+            raise ModelError(f"{where}: keys must be names, got {key!r}")
+        out[key] = to_text(value, f"{where} '{key}'")
+    return FrozenMap(out)
+
+
+@dataclass(frozen=True)
+class Mode:
+    """A discrete location: its flow, invariant and named outputs.
+
+    ``flow`` maps a continuous state to the text (or SX) of its derivative;
+    states not named have zero flow.  ``outputs`` are named expressions, in
+    order (each may use the earlier ones), usable in this mode's flow,
+    invariant and outgoing guards and resets, and recorded on trajectories.
+    Entering a ``terminal`` mode ends a simulation.
+    """
+
+    name: str
+    flow: Mapping[str, Any]
+    invariant: Any = None
+    outputs: Mapping[str, Any] | None = None
+    terminal: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ModelError(f"mode name must be a non-empty string, got {self.name!r}")
+        where = f"mode '{self.name}'"
+        object.__setattr__(self, "flow", _expressions(self.flow, f"{where}, flow"))
+        if self.invariant is not None:
+            object.__setattr__(self, "invariant", to_text(self.invariant, f"{where}, invariant"))
+        object.__setattr__(self, "outputs", _expressions(self.outputs, f"{where}, outputs"))
+        object.__setattr__(self, "terminal", bool(self.terminal))
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name, "flow": dict(self.flow)}
+        if self.invariant is not None:
+            out["invariant"] = self.invariant
+        if self.outputs:
+            out["outputs"] = dict(self.outputs)
+        if self.terminal:
+            out["terminal"] = True
+        return out
+
+
+@dataclass(frozen=True)
+class Transition:
+    """A discrete jump from ``source`` to ``target``.
+
+    It fires at the first instant its ``guard`` holds (transitions are urgent)
+    and applies ``reset`` (state -> expression of the pre-jump values, all
+    assignments simultaneous; states not named keep their value).  Among
+    enabled transitions the largest ``priority`` wins.
+
+    ``foreach={"j": "h"}`` declares a family: one transition for each index
+    ``j`` of the parameter array ``h`` (or ``{"j": 5}`` for 0..4), so that
+    "switch to obstacle j" is written once.  Inside the family ``j`` is an
+    integer constant, usable as an index (``h[j]``) or a value (reset ``i = j``).
+    """
+
+    source: str
+    target: str
+    guard: Any
+    reset: Mapping[str, Any] | None = None
+    priority: int = 0
+    label: str | None = None
+    foreach: Mapping[str, str | int] | None = None
+
+    def __post_init__(self) -> None:
+        name = self.label or f"{self.source} -> {self.target}"
+        where = f"transition '{name}'"
+        if not isinstance(self.source, str) or not isinstance(self.target, str):
+            raise ModelError(f"{where}: source and target must be mode names")
+        if self.guard is None:
+            raise ModelError(f"{where}: a guard is required (use 'True' for always)")
+        object.__setattr__(self, "guard", to_text(self.guard, f"{where}, guard"))
+        object.__setattr__(self, "reset", _expressions(self.reset, f"{where}, reset"))
+        if isinstance(self.priority, bool) or not isinstance(self.priority, (int, float)) \
+                or not math.isfinite(self.priority) or int(self.priority) != self.priority:
+            raise ModelError(f"{where}: priority must be an integer, got {self.priority!r}")
+        object.__setattr__(self, "priority", int(self.priority))
+        if self.foreach is not None:
+            if not isinstance(self.foreach, Mapping) or len(self.foreach) != 1:
+                raise ModelError(f"{where}: foreach must map one index name to an array "
+                                 "parameter or a count, e.g. {'j': 'h'}")
+            (index, over), = self.foreach.items()
+            if not isinstance(index, str) or not index.isidentifier() or index in RESERVED:
+                raise ModelError(f"{where}: foreach index {index!r} is not a usable name")
+            if isinstance(over, bool) or not isinstance(over, (str, int)) or (isinstance(over, int) and over < 0):
+                raise ModelError(f"{where}: foreach '{index}' must range over an array "
+                                 f"parameter name or a count, got {over!r}")
+            object.__setattr__(self, "foreach", FrozenMap({index: over}))
+
+    @property
+    def name(self) -> str:
+        return self.label or f"{self.source} -> {self.target}"
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"source": self.source, "target": self.target, "guard": self.guard}
+        if self.reset:
+            out["reset"] = dict(self.reset)
+        if self.priority:
+            out["priority"] = self.priority
+        if self.label is not None:
+            out["label"] = self.label
+        if self.foreach is not None:
+            out["foreach"] = dict(self.foreach)
+        return out
+
+
+def _param_value(name: str, value: Any) -> ParamValue:
+    where = f"parameter '{name}'"
+    if value is None:
+        raise ModelError(f"{where} has no value")
+    if isinstance(value, bool):
+        raise ModelError(f"{where}: expected a number, got {value!r}")
+    if isinstance(value, (int, float)) or hasattr(value, "__float__") and not isinstance(value, (str, bytes)) \
+            and not hasattr(value, "__len__"):
+        number = float(value)
+        if not math.isfinite(number):
+            raise ModelError(f"{where}: value {number} is not finite")
+        return number
+    if isinstance(value, (str, bytes, Mapping)):
+        raise ModelError(f"{where}: expected a number or a list of numbers, got {value!r}")
+    try:
+        items = list(value)
+    except TypeError:
+        raise ModelError(f"{where}: expected a number or a list of numbers, got {value!r}") from None
+    out = []
+    for k, item in enumerate(items):
+        if item is None or isinstance(item, (bool, str, bytes)):
+            raise ModelError(f"{where}[{k}]: expected a number, got {item!r}")
+        try:
+            number = float(item)
+        except (TypeError, ValueError):
+            raise ModelError(f"{where}[{k}]: expected a number, got {item!r}") from None
+        if not math.isfinite(number):
+            raise ModelError(f"{where}[{k}]: value {number} is not finite")
+        out.append(number)
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Automaton:
+    """A hybrid automaton: a value, simulated and analysed by other functions.
+
+    ``states`` are the continuous states; ``discrete`` the integer-valued ones
+    (zero flow, changed only by resets), which may index parameter arrays.
+    ``params`` maps a name to a number or to a list of numbers (an array).
+    ``initial`` is ``{"mode": name, "state": {state: value, ...}}``.
+    """
+
+    name: str
+    states: Sequence[str]
+    params: Mapping[str, Any]
+    modes: Sequence[Mode]
+    transitions: Sequence[Transition]
+    initial: Mapping[str, Any]
+    discrete: Sequence[str] = ()
+    description: str = ""
+    _cache: dict = field(default_factory=dict, compare=False, repr=False, hash=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ModelError(f"automaton name must be a non-empty string, got {self.name!r}")
+        states = _names(self.states, "states")
+        discrete = _names(self.discrete, "discrete")
+        object.__setattr__(self, "states", states)
+        object.__setattr__(self, "discrete", discrete)
+        if not isinstance(self.params, Mapping):
+            raise ModelError("params: expected a mapping of name -> value")
+        object.__setattr__(self, "params", FrozenMap({str(k): _param_value(str(k), v) for k, v in self.params.items()}))
+        modes = tuple(self.modes)
+        for m in modes:
+            if not isinstance(m, Mode):
+                raise ModelError(f"modes: expected hybrid.Mode values, got {type(m).__name__}")
+        transitions = tuple(self.transitions)
+        for tr in transitions:
+            if not isinstance(tr, Transition):
+                raise ModelError(f"transitions: expected hybrid.Transition values, got {type(tr).__name__}")
+        object.__setattr__(self, "modes", modes)
+        object.__setattr__(self, "transitions", transitions)
+        object.__setattr__(self, "initial", self._check_initial(self.initial))
+        object.__setattr__(self, "description", str(self.description or ""))
+        self._check_names()
+        # Parsing every expression is the validation of names, types and indices.
+        from .compile import analyse
+        self._cache["analysis"] = analyse(self)
+
+    # ----------------------------------------------------------- validation
+    def _check_initial(self, initial: Mapping[str, Any]) -> FrozenMap:
+        if not isinstance(initial, Mapping) or "mode" not in initial:
+            raise ModelError("initial: expected {'mode': name, 'state': {...}}")
+        unknown = set(initial) - {"mode", "state"}
+        if unknown:
+            raise ModelError(f"initial: unknown key(s) {sorted(unknown)} (expected 'mode' and 'state')")
+        state = initial.get("state") or {}
+        if not isinstance(state, Mapping):
+            raise ModelError("initial.state: expected a mapping of state -> value")
+        values = {}
+        for key, value in state.items():
+            if key not in self.states and key not in self.discrete:
+                raise ModelError(f"initial.state: unknown state '{key}' (states: {', '.join(self.all_states)})")
+            if value is None or isinstance(value, (bool, str)):
+                raise ModelError(f"initial.state '{key}': expected a number, got {value!r}")
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ModelError(f"initial.state '{key}': expected a number, got {value!r}") from None
+            if not math.isfinite(number):
+                raise ModelError(f"initial.state '{key}': value {number} is not finite")
+            if key in self.discrete and number != int(number):
+                raise ModelError(f"initial.state '{key}': discrete state needs an integer, got {number}")
+            values[key] = number
+        missing = [s for s in self.all_states if s not in values]
+        if missing:
+            raise ModelError(f"initial.state: no value for {', '.join(missing)}")
+        return FrozenMap({"mode": initial["mode"], "state": FrozenMap({s: values[s] for s in self.all_states})})
+
+    def _check_names(self) -> None:
+        seen: dict[str, str] = {}
+        for kind, names in (("state", self.states), ("discrete state", self.discrete), ("parameter", tuple(self.params))):
+            for n in names:
+                if not n.isidentifier() or n in RESERVED:
+                    raise ModelError(f"{kind} name '{n}' is not usable (reserved or not an identifier)")
+                if n in seen:
+                    raise ModelError(f"name '{n}' is declared twice (as {seen[n]} and as {kind})")
+                seen[n] = kind
+        mode_names: set[str] = set()
+        for m in self.modes:
+            if m.name in mode_names:
+                raise ModelError(f"duplicate mode '{m.name}'")
+            mode_names.add(m.name)
+            for s in m.flow:
+                if s in self.discrete:
+                    raise ModelError(f"mode '{m.name}', flow: discrete state '{s}' cannot flow (it changes only by resets)")
+                if s not in self.states:
+                    raise ModelError(f"mode '{m.name}', flow: '{s}' is not a declared state")
+            for o in m.outputs:
+                if o in seen or o in RESERVED or not o.isidentifier():
+                    raise ModelError(f"mode '{m.name}', outputs: '{o}' clashes with a declared or reserved name")
+        if not self.modes:
+            raise ModelError("an automaton needs at least one mode")
+        if self.initial["mode"] not in mode_names:
+            raise ModelError(f"initial: mode '{self.initial['mode']}' does not exist")
+        for tr in self.transitions:
+            for end in ("source", "target"):
+                if getattr(tr, end) not in mode_names:
+                    raise ModelError(f"transition '{tr.name}': {end} mode '{getattr(tr, end)}' does not exist")
+            for s in tr.reset:
+                if s not in self.states and s not in self.discrete:
+                    raise ModelError(f"transition '{tr.name}', reset: '{s}' is not a declared state")
+            if tr.foreach is not None:
+                (index, over), = tr.foreach.items()
+                if index in seen:
+                    raise ModelError(f"transition '{tr.name}': foreach index '{index}' clashes with a {seen[index]}")
+                if isinstance(over, str):
+                    if over not in self.params or not isinstance(self.params[over], tuple):
+                        raise ModelError(f"transition '{tr.name}': foreach '{index}' ranges over "
+                                         f"'{over}', which is not a parameter array")
+
+    # --------------------------------------------------------------- access
+    @property
+    def all_states(self) -> tuple[str, ...]:
+        """Continuous states then discrete states: the columns of a trajectory."""
+        return tuple(self.states) + tuple(self.discrete)
+
+    def mode(self, name: str) -> Mode:
+        for m in self.modes:
+            if m.name == name:
+                return m
+        raise KeyError(f"no mode '{name}' in automaton '{self.name}'")
+
+    def with_params(self, **values: Any) -> "Automaton":
+        """A copy with some parameter values replaced (names must exist)."""
+        unknown = [k for k in values if k not in self.params]
+        if unknown:
+            raise ModelError(f"with_params: unknown parameter(s) {', '.join(unknown)}")
+        params = dict(self.params)
+        params.update(values)
+        return self._replace(params=params)
+
+    def with_initial(self, mode: str | None = None, **state: float) -> "Automaton":
+        """A copy with another initial mode and/or initial state values."""
+        values = dict(self.initial["state"])
+        values.update(state)
+        return self._replace(initial={"mode": mode or self.initial["mode"], "state": values})
+
+    def _replace(self, **changes: Any) -> "Automaton":
+        fields = {k: getattr(self, k) for k in ("name", "states", "params", "modes", "transitions",
+                                                 "initial", "discrete", "description")}
+        fields.update(changes)
+        return Automaton(**fields)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (lists, dicts, strings, numbers) that ``from_dict`` reads back exactly."""
+        out: dict[str, Any] = {"name": self.name}
+        if self.description:
+            out["description"] = self.description
+        out["states"] = list(self.states)
+        if self.discrete:
+            out["discrete"] = list(self.discrete)
+        out["params"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.params.items()}
+        out["initial"] = {"mode": self.initial["mode"], "state": dict(self.initial["state"])}
+        out["modes"] = [m.to_dict() for m in self.modes]
+        out["transitions"] = [t.to_dict() for t in self.transitions]
+        return out
+
+    def graph(self) -> nx.MultiDiGraph:
+        """The mode graph: modes as nodes, transitions as edges (families as one edge)."""
+        from .graph import mode_graph
+        return mode_graph(self)
+
+    def _repr_markdown_(self) -> str:
+        lines = [f"**Automaton `{self.name}`**: {len(self.modes)} modes, {len(self.transitions)} transitions, "
+                 f"states {', '.join(self.states) or '-'}" + (f"; discrete {', '.join(self.discrete)}" if self.discrete else "")]
+        for m in self.modes:
+            lines.append(f"- `{m.name}`{' (terminal)' if m.terminal else ''}: "
+                         + ", ".join(f"{k}' = {v}" for k, v in m.flow.items()))
+        return "\n".join(lines)
+
+
+def _names(values: Sequence[str], where: str) -> tuple[str, ...]:
+    if isinstance(values, str):
+        raise ModelError(f"{where}: expected a list of names, got the string {values!r}")
+    out = tuple(values)
+    for v in out:
+        if not isinstance(v, str):
+            raise ModelError(f"{where}: expected names, got {v!r}")
+    if len(set(out)) != len(out):
+        dup = sorted({v for v in out if out.count(v) > 1})
+        raise ModelError(f"{where}: duplicate name(s) {', '.join(dup)}")
+    return out
+
+
+def from_dict(data: Mapping[str, Any], where: str = "model") -> Automaton:
+    """Build an automaton from plain data (the inverse of ``Automaton.to_dict``)."""
+    if not isinstance(data, Mapping):
+        raise ModelError(f"{where}: expected a table/object at the top level")
+    known = {"name", "description", "states", "discrete", "params", "initial", "modes", "transitions"}
+    unknown = set(data) - known
+    if unknown:
+        raise ModelError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
+    for key in ("name", "states", "initial", "modes"):
+        if key not in data:
+            raise ModelError(f"{where}: missing key '{key}'")
+    modes = []
+    for k, m in enumerate(data.get("modes") or []):
+        if not isinstance(m, Mapping):
+            raise ModelError(f"{where}: modes[{k}]: expected a table")
+        extra = set(m) - {"name", "flow", "invariant", "outputs", "terminal"}
+        if extra or "name" not in m:
+            raise ModelError(f"{where}: modes[{k}]: " + (f"unknown key(s) {', '.join(sorted(extra))}" if extra else "missing 'name'"))
+        try:
+            modes.append(Mode(m["name"], m.get("flow") or {}, m.get("invariant"), m.get("outputs"), m.get("terminal", False)))
+        except ModelError as exc:
+            raise ModelError(f"{where}: modes[{k}]: {exc}") from None
+    transitions = []
+    for k, tr in enumerate(data.get("transitions") or []):
+        if not isinstance(tr, Mapping):
+            raise ModelError(f"{where}: transitions[{k}]: expected a table")
+        extra = set(tr) - {"source", "target", "guard", "reset", "priority", "label", "foreach"}
+        missing = [key for key in ("source", "target", "guard") if key not in tr]
+        if extra or missing:
+            raise ModelError(f"{where}: transitions[{k}]: " + (f"unknown key(s) {', '.join(sorted(extra))}"
+                                                              if extra else f"missing {', '.join(missing)}"))
+        try:
+            transitions.append(Transition(tr["source"], tr["target"], tr["guard"], tr.get("reset"),
+                                          tr.get("priority", 0), tr.get("label"), tr.get("foreach")))
+        except ModelError as exc:
+            raise ModelError(f"{where}: transitions[{k}]: {exc}") from None
+    try:
+        return Automaton(name=data["name"], states=data["states"], params=data.get("params") or {},
+                         modes=modes, transitions=transitions, initial=data["initial"],
+                         discrete=data.get("discrete") or (), description=data.get("description", ""))
+    except ModelError as exc:
+        raise ModelError(f"{where}: {exc}") from None

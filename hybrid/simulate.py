@@ -1,0 +1,510 @@
+"""Simulation with exact event localisation, on scipy's ODE steppers.
+
+The solver (``scipy.integrate.RK45``, ``LSODA``, ...) is driven step by step.
+After each accepted step, the step's dense output is sampled at
+``event_samples`` interior points and every relation of the mode's guards and
+invariant is evaluated there (one compiled CasADi call per point); a relation
+whose truth or sign changes between two points is located by
+``scipy.optimize.brentq`` on the dense output.  docs/semantics.md states the
+semantics; the comments here say why the code does what it does.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from scipy import integrate, optimize
+
+from .compile import Evaluator, ModeInfo, TransitionInfo, compiled, parameter_vector
+from .errors import ModelError, SimulationError
+from .expr import truth_function
+from .model import Automaton
+from .trajectory import HybridTrajectory, Jump, Segment
+
+METHODS = {"RK23": integrate.RK23, "RK45": integrate.RK45, "DOP853": integrate.DOP853,
+           "Radau": integrate.Radau, "BDF": integrate.BDF, "LSODA": integrate.LSODA}
+TERMINATIONS = ("t_final", "terminal", "zeno", "blocked", "max_jumps")
+
+
+class _ModeRuntime:
+    """A mode's compiled functions bound to the shared input buffer."""
+
+    def __init__(self, info: ModeInfo, comp, z: np.ndarray, tol: float) -> None:
+        self.info = info
+        self.flow = Evaluator(comp.flow[info.name], z)
+        self.relations = Evaluator(comp.relations[info.name], z)
+        self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
+        kinds = np.array([r.kind for r in info.relations])
+        self.le = kinds == "le"
+        self.eq = kinds == "eq"
+        self.ne = kinds == "ne"
+        self.tol = tol
+        index = {id(r): k for k, r in enumerate(info.relations)}
+        # Relations are shared by text, so a guard's atoms map to the mode's list by (kind, g).
+        by_key = {(r.kind, str(r.g)): k for k, r in enumerate(info.relations)}
+        from .expr import relations as atoms
+        for cond in ([info.invariant] if info.invariant is not None else []) + [tr.guard for tr in info.transitions]:
+            for rel in atoms(cond):
+                index[id(rel)] = by_key[(rel.kind, str(rel.g))]
+        self.invariant = truth_function(info.invariant, index) if info.invariant is not None else None
+        self.guards = [(tr, truth_function(tr.guard, index)) for tr in info.transitions]
+
+    def truth(self, g: np.ndarray) -> np.ndarray:
+        out = np.empty(g.shape, dtype=bool)
+        out[self.le] = g[self.le] <= self.tol
+        out[self.eq] = np.abs(g[self.eq]) <= self.tol
+        out[self.ne] = np.abs(g[self.ne]) > self.tol
+        return out
+
+
+class _Recorder:
+    def __init__(self, names: Sequence[str]) -> None:
+        self.t: list[float] = []
+        self.j: list[int] = []
+        self.mode: list[str] = []
+        self.x: list[np.ndarray] = []
+        self.jumps: list[Jump] = []
+        self.segments: list[Segment] = []
+        self.names = tuple(names)
+
+    def add(self, t: float, j: int, mode: str, x: np.ndarray) -> None:
+        self.t.append(float(t))
+        self.j.append(j)
+        self.mode.append(mode)
+        self.x.append(np.array(x, dtype=float))
+
+    def named(self, x: np.ndarray) -> dict[str, float]:
+        return dict(zip(self.names, map(float, x)))
+
+
+def simulate(
+    automaton: Automaton,
+    t_span: float | Sequence[float],
+    x0: Mapping[str, float] | Sequence[float] | None = None,
+    mode: str | None = None,
+    params: Mapping[str, Any] | None = None,
+    *,
+    method: str | type = "LSODA",
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_step: float = math.inf,
+    first_step: float | None = None,
+    max_jumps: int = 10_000,
+    t_eval: Sequence[float] | None = None,
+    event_tol: float = 1e-9,
+    event_samples: int = 4,
+    ties: str = "error",
+    zeno_dwell: float = 1e-9,
+    zeno_window: int = 8,
+    zeno_horizon: float = 1e-4,
+) -> HybridTrajectory:
+    """Simulate a hybrid automaton over ``t_span`` (``t_final`` or ``(t0, t_final)``).
+
+    ``x0`` overrides (some of) the initial state, ``mode`` the initial mode,
+    ``params`` parameter values (same shapes).  ``method``, ``rtol``,
+    ``atol``, ``max_step`` and ``first_step`` go to the scipy stepper.
+    ``t_eval`` chooses the flow samples (default: every solver step); pre- and
+    post-jump samples are always kept.  ``event_tol`` is the tolerance with
+    which relations are evaluated, ``event_samples`` the number of interior
+    points per step at which crossings are looked for.  ``ties="error"``
+    raises when two enabled transitions share the top priority;
+    ``ties="declaration"`` takes the first declared.  A run of
+    ``zeno_window`` consecutive jumps each less than ``zeno_dwell`` apart is
+    reported as Zeno (chattering), and so is a run of ``zeno_window`` jump
+    intervals shrinking by a steady ratio once the extrapolated time left to
+    the accumulation point is below ``zeno_horizon * max(1, |t|)``.
+
+    >>> import hybrid
+    >>> from models import bouncing_ball
+    >>> traj = hybrid.simulate(bouncing_ball.build(), 3.0)
+    >>> traj.termination, len(traj.jumps)
+    ('t_final', 2)
+    """
+    runner = _Run(automaton, t_span, x0, mode, params, method, rtol, atol, max_step, first_step,
+                  max_jumps, t_eval, event_tol, event_samples, ties, zeno_dwell, zeno_window, zeno_horizon)
+    return runner.run()
+
+
+class _Run:
+    def __init__(self, automaton, t_span, x0, mode, params, method, rtol, atol, max_step, first_step,
+                 max_jumps, t_eval, event_tol, event_samples, ties, zeno_dwell, zeno_window, zeno_horizon) -> None:
+        if not isinstance(automaton, Automaton):
+            raise ModelError(f"simulate: expected a hybrid.Automaton, got {type(automaton).__name__}")
+        self.automaton = automaton
+        if np.ndim(t_span) == 0:
+            t0, tf = 0.0, float(t_span)
+        else:
+            if len(t_span) != 2:
+                raise ModelError("simulate: t_span must be t_final or (t0, t_final)")
+            t0, tf = map(float, t_span)
+        if not (math.isfinite(t0) and math.isfinite(tf)) or tf < t0:
+            raise ModelError(f"simulate: t_span ({t0}, {tf}) must be finite with t_final >= t0")
+        self.t0, self.tf = t0, tf
+        if isinstance(method, str):
+            if method not in METHODS:
+                raise ModelError(f"simulate: unknown method '{method}' (choose from {', '.join(METHODS)})")
+            method = METHODS[method]
+        self.method = method
+        if ties not in ("error", "declaration"):
+            raise ModelError("simulate: ties must be 'error' or 'declaration'")
+        self.ties = ties
+        self.options = {"rtol": rtol, "atol": atol, "max_step": max_step}
+        if first_step is not None:
+            self.options["first_step"] = first_step
+        self.max_jumps = int(max_jumps)
+        self.event_tol = float(event_tol)
+        self.event_samples = max(0, int(event_samples))
+        self.zeno_dwell = float(zeno_dwell)
+        self.zeno_window = max(3, int(zeno_window))
+        self.zeno_horizon = float(zeno_horizon)
+        self.t_eval = None if t_eval is None else np.sort(np.asarray(t_eval, dtype=float))
+        if self.t_eval is not None and len(self.t_eval) and (self.t_eval[0] < t0 or self.t_eval[-1] > tf):
+            raise ModelError("simulate: t_eval must lie within t_span")
+
+        comp = compiled(automaton)
+        analysis = comp.analysis
+        self.analysis = analysis
+        self.nc, self.nd = analysis.n_continuous, analysis.n_discrete
+        self.z = np.zeros(analysis.z.shape[0])
+        self.z[1 + self.nc + self.nd:] = parameter_vector(automaton, analysis, dict(params or {}))
+        self.runtime = {name: _ModeRuntime(info, comp, self.z, self.event_tol)
+                        for name, info in analysis.modes.items()}
+        names = automaton.all_states
+        state = dict(automaton.initial["state"])
+        if x0 is not None:
+            if isinstance(x0, Mapping):
+                for key, value in x0.items():
+                    if key not in state:
+                        raise ModelError(f"simulate: x0 names unknown state '{key}' (states: {', '.join(names)})")
+                    state[key] = float(value)
+            else:
+                values = np.asarray(x0, dtype=float).reshape(-1)
+                if len(values) != len(names):
+                    raise ModelError(f"simulate: x0 has {len(values)} values, the automaton has {len(names)} states")
+                state = dict(zip(names, values))
+        for key, value in state.items():
+            if not math.isfinite(value):
+                raise ModelError(f"simulate: initial value of '{key}' is not finite")
+            if key in automaton.discrete and value != round(value):
+                raise ModelError(f"simulate: discrete state '{key}' needs an integer, got {value}")
+        self.x = np.array([state[n] for n in names], dtype=float)
+        self.mode = mode or automaton.initial["mode"]
+        if self.mode not in self.runtime:
+            raise ModelError(f"simulate: mode '{self.mode}' does not exist")
+        self.rec = _Recorder(names)
+
+    # ---------------------------------------------------------------- utils
+    def load(self, t: float, x: np.ndarray) -> None:
+        self.z[0] = t
+        self.z[1:1 + self.nc + self.nd] = x
+
+    def relation_values(self, rt: _ModeRuntime, t: float, y: np.ndarray) -> np.ndarray:
+        self.z[0] = t
+        self.z[1:1 + self.nc] = y
+        return rt.relations().copy()
+
+    def trajectory(self, termination: str, message: str, zeno_time: float | None = None) -> HybridTrajectory:
+        rec = self.rec
+        comp = compiled(self.automaton)
+        automaton = self.automaton
+        zbase = self.z.copy()
+
+        def outputs_fn(traj: HybridTrajectory, name: str) -> np.ndarray:
+            values = np.full(len(traj.t), np.nan)
+            z = zbase.copy()
+            for mode_name, info in self.analysis.modes.items():
+                if name not in info.outputs:
+                    continue
+                position = list(info.outputs).index(name)
+                ev = Evaluator(comp.outputs[mode_name], z)
+                for k in np.nonzero(traj.mode == mode_name)[0]:
+                    z[0] = traj.t[k]
+                    z[1:1 + self.nc + self.nd] = traj.x[k]
+                    values[k] = ev()[position]
+            if not any(name in info.outputs for info in self.analysis.modes.values()):
+                raise KeyError(f"no mode of '{automaton.name}' has an output '{name}'")
+            return values
+
+        return HybridTrajectory(t=rec.t, j=rec.j, mode=rec.mode, x=np.array(rec.x).reshape(len(rec.t), -1),
+                                state_names=rec.names, jumps=rec.jumps, termination=termination,
+                                message=message, zeno_time=zeno_time, segments=rec.segments,
+                                outputs_fn=outputs_fn, automaton_name=automaton.name)
+
+    def fail(self, message: str, t: float, x: np.ndarray) -> SimulationError:
+        traj = self.trajectory("error", message)
+        state = self.rec.named(x)
+        return SimulationError(f"{message} (t = {t:.10g}, mode '{self.mode}', state {state})",
+                               t=t, mode=self.mode, state=state, trajectory=traj)
+
+    def check_finite(self, values: np.ndarray, what: str, t: float, x: np.ndarray) -> None:
+        if not np.all(np.isfinite(values)):
+            raise self.fail(f"{what} is not finite", t, x)
+
+    def choose(self, enabled: list[TransitionInfo], t: float, x: np.ndarray) -> TransitionInfo:
+        top = max(tr.priority for tr in enabled)
+        best = [tr for tr in enabled if tr.priority == top]
+        if len(best) > 1 and self.ties == "error":
+            raise self.fail(f"transitions '{best[0].name}' and '{best[1].name}' are enabled together with "
+                            f"equal priority {top} (give them priorities, or simulate(..., ties='declaration'))",
+                            t, x)
+        return best[0]
+
+    # ----------------------------------------------------------------- run
+    def run(self) -> HybridTrajectory:
+        t, x = self.t0, self.x
+        j = 0
+        disarmed: int | None = None
+        dwell: deque[float] = deque(maxlen=self.zeno_window)
+        last_jump_t: float | None = None
+        pending: list[TransitionInfo] | None = None
+        self.rec.add(t, j, self.mode, x)
+        while True:
+            rt = self.runtime[self.mode]
+            if rt.info.terminal:
+                return self.trajectory("terminal", f"terminal mode '{self.mode}' entered at t = {t:.10g}")
+            self.load(t, x)
+            g = rt.relations().copy()
+            self.check_finite(g, f"a guard or invariant of mode '{self.mode}'", t, x)
+            truth = rt.truth(g)
+            if disarmed is not None and not self.guard_holds(rt, disarmed, truth):
+                disarmed = None
+            if pending is None:
+                enabled = [tr for tr, holds in rt.guards if tr.number != disarmed and holds(truth)]
+            else:
+                # Decided where the crossing was located, on the truth just after it.
+                enabled, pending = pending, None
+            if enabled:
+                tr = self.choose(enabled, t, x)
+                x = self.jump(tr, t, x, j)
+                j += 1
+                if last_jump_t is not None:
+                    dwell.append(t - last_jump_t)
+                last_jump_t = t
+                disarmed = tr.number if tr.target == tr.source else None
+                self.mode = tr.target
+                self.rec.add(t, j, self.mode, x)
+                zeno = self.zeno_check(t, dwell)
+                if zeno is not None:
+                    return self.trajectory("zeno", zeno[1], zeno_time=zeno[0])
+                if len(self.rec.jumps) >= self.max_jumps:
+                    return self.trajectory("max_jumps", f"max_jumps = {self.max_jumps} reached at t = {t:.10g}")
+                continue
+            if rt.invariant is not None and not rt.invariant(truth):
+                if disarmed is not None and self.guard_holds(rt, disarmed, truth):
+                    # No flow is possible, so the transition just taken may fire again.
+                    pending, disarmed = [tr for tr, _ in rt.guards if tr.number == disarmed], None
+                    continue
+                return self.trajectory("blocked", f"the invariant of mode '{self.mode}' does not hold at "
+                                       f"t = {t:.10g} and no guard is enabled")
+            if t >= self.tf:
+                return self.trajectory("t_final", f"t_final = {self.tf:g} reached")
+            t, x, disarmed, stop, pending = self.flow(rt, t, x, j, disarmed)
+            if stop == "t_final":
+                return self.trajectory("t_final", f"t_final = {self.tf:g} reached")
+            if stop == "blocked":
+                return self.trajectory("blocked", f"the invariant of mode '{self.mode}' would be left at "
+                                       f"t = {t:.10g} and no guard is enabled")
+
+    def zeno_check(self, t: float, dwell: deque[float]) -> tuple[float, str] | None:
+        """(estimated accumulation time, message) if the recent jumps look Zeno."""
+        if len(dwell) < self.zeno_window:
+            return None
+        d = np.array(dwell)
+        if d.max() < self.zeno_dwell:
+            ratios = d[1:] / d[:-1] if np.all(d[:-1] > 0) else np.array([1.0])
+            r = ratios[-1]
+            estimate = t + d[-1] * r / (1.0 - r) if 0 < r < 1 else t
+            return estimate, (f"{self.zeno_window} jumps less than {self.zeno_dwell:g} apart: Zeno behaviour or "
+                              f"chattering on a guard, accumulation estimated at t = {estimate:.10g}")
+        if np.any(d <= 0):
+            return None
+        ratios = d[1:] / d[:-1]
+        # Dwell times shrinking by a steady ratio sum to a finite time: once what remains of the
+        # series is below the horizon, the solver would soon only be resolving rounding errors.
+        if np.all((ratios > 0) & (ratios < 1)) and ratios.max() - ratios.min() < 0.05:
+            r = ratios[-1]
+            remaining = d[-1] * r / (1.0 - r)
+            if remaining < self.zeno_horizon * max(1.0, abs(t)):
+                estimate = t + remaining
+                return estimate, (f"jump intervals shrink geometrically (ratio {r:.6g}): Zeno behaviour, "
+                                  f"accumulation estimated at t = {estimate:.10g}")
+        return None
+
+    def guard_holds(self, rt: _ModeRuntime, number: int, truth: np.ndarray) -> bool:
+        for tr, holds in rt.guards:
+            if tr.number == number:
+                return holds(truth)
+        return False
+
+    def jump(self, tr: TransitionInfo, t: float, x: np.ndarray, j: int) -> np.ndarray:
+        self.load(t, x)
+        post = self.runtime[tr.source].resets[tr.number]().copy()
+        self.check_finite(post, f"the reset of transition '{tr.name}'", t, x)
+        if self.nd:
+            disc = post[self.nc:]
+            rounded = np.round(disc)
+            if np.any(np.abs(disc - rounded) > 1e-9):
+                bad = self.automaton.discrete[int(np.argmax(np.abs(disc - rounded)))]
+                raise self.fail(f"the reset of transition '{tr.name}' gives discrete state '{bad}' a "
+                                f"non-integer value", t, x)
+            post[self.nc:] = rounded
+        self.rec.jumps.append(Jump(float(t), j, tr.source, tr.target, tr.name, self.rec.named(x), self.rec.named(post)))
+        return post
+
+    def flow(self, rt: _ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None):
+        """Integrate from (t, x) until a guard becomes enabled, the invariant
+        would be left, or t_final.  Returns (t, x, disarmed, stop, enabled)."""
+        nc = self.nc
+        z = self.z
+        self.load(t, x)
+        discrete = x[nc:].copy()
+        flow_eval = rt.flow
+
+        def rhs(time: float, y: np.ndarray) -> np.ndarray:
+            z[0] = time
+            z[1:1 + nc] = y
+            return flow_eval().copy()
+
+        y0 = x[:nc].copy()
+        if nc == 0:
+            # A purely discrete automaton: integrate a dummy zero state so that time still flows.
+            rhs_used = lambda time, y: np.zeros(1)  # noqa: E731
+            y0 = np.zeros(1)
+        else:
+            rhs_used = rhs
+            d0 = rhs(t, y0)
+            self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
+        segment = Segment(j, self.mode, t, t, [t], [], discrete, x.copy())
+        self.rec.segments.append(segment)
+        try:
+            solver = self.method(rhs_used, t, y0, self.tf, **self.options)
+        except ValueError as exc:
+            raise ModelError(f"simulate: the solver rejected its options: {exc}") from None
+        g_prev = self.relation_values(rt, t, y0[:nc])
+        truth_prev = rt.truth(g_prev)
+        t_prev = t
+        samples = self.event_samples
+        while True:
+            message = solver.step()
+            if solver.status == "failed":
+                y_bad = solver.y
+                self.load(solver.t, np.concatenate([y_bad[:nc], discrete]))
+                values = flow_eval()
+                what = (f"the flow of mode '{self.mode}' is not finite" if not np.all(np.isfinite(values))
+                        else f"the ODE solver failed in mode '{self.mode}': {message}")
+                raise self.fail(what, solver.t, np.concatenate([y_bad[:nc], discrete]))
+            t_new = solver.t
+            y_new = solver.y
+            if not np.all(np.isfinite(y_new)):
+                raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new,
+                                np.concatenate([y_new[:nc], discrete]))
+            dense = solver.dense_output()
+            if samples and t_new > t_prev:
+                ts = np.linspace(t_prev, t_new, samples + 2)[1:]
+                ys = np.asarray(dense(ts[:-1])).reshape(len(y0), -1)
+                points = [(ts[k], ys[:nc, k]) for k in range(samples)] + [(t_new, y_new[:nc])]
+            else:
+                points = [(t_new, y_new[:nc])]
+            left_t = t_prev
+            for ts_k, ys_k in points:
+                g_k = self.relation_values(rt, ts_k, ys_k)
+                self.check_finite(g_k, f"a guard or invariant of mode '{self.mode}'", ts_k,
+                                  np.concatenate([ys_k, discrete]))
+                truth_k = rt.truth(g_k)
+                changed = (truth_k != truth_prev) | ((np.sign(g_k) != np.sign(g_prev)) & ~rt.le)
+                if changed.any():
+                    event = self.locate(rt, dense, left_t, ts_k, g_prev, g_k, changed, discrete, disarmed)
+                    if event is not None:
+                        t_event, y_event, disarmed, stop, enabled = event
+                        x_event = np.concatenate([y_event, discrete])
+                        self.finish_segment(segment, dense, t_event)
+                        self.rec.add(t_event, j, self.mode, x_event)
+                        return t_event, x_event, disarmed, stop, enabled
+                    if disarmed is not None and not self.guard_holds(rt, disarmed, truth_k):
+                        disarmed = None
+                g_prev, truth_prev, left_t = g_k, truth_k, ts_k
+            self.finish_segment(segment, dense, t_new)
+            self.record_flow(segment, t_prev, t_new, dense, y_new, j, discrete)
+            t_prev = t_new
+            if solver.status == "finished" or t_new >= self.tf:
+                x_end = np.concatenate([y_new[:nc], discrete])
+                return t_new, x_end, disarmed, "t_final", None
+
+    def finish_segment(self, segment: Segment, dense, t_end: float) -> None:
+        segment.interpolants.append(dense)
+        segment.times.append(t_end)
+        segment.t_end = t_end
+
+    def record_flow(self, segment, t_prev, t_new, dense, y_new, j, discrete) -> None:
+        if self.t_eval is None:
+            self.rec.add(t_new, j, self.mode, np.concatenate([y_new[:self.nc], discrete]))
+            return
+        inside = self.t_eval[(self.t_eval > t_prev) & (self.t_eval <= t_new)]
+        for te in inside:
+            y = np.asarray(dense(te)).reshape(-1)[:self.nc]
+            self.rec.add(float(te), j, self.mode, np.concatenate([y, discrete]))
+
+    def locate(self, rt: _ModeRuntime, dense, t_a: float, t_b: float, g_a: np.ndarray, g_b: np.ndarray,
+               changed: np.ndarray, discrete: np.ndarray, disarmed: int | None):
+        """Find, in time order, the crossings of the changed relations in
+        [t_a, t_b]; return the first at which a guard is enabled or the
+        invariant is left, or None if the changes trigger nothing."""
+        nc = self.nc
+
+        def y_at(time: float) -> np.ndarray:
+            return np.asarray(dense(time)).reshape(-1)[:nc]
+
+        crossings: list[tuple[float, int]] = []
+        for k in np.nonzero(changed)[0]:
+            # The boundary proper is g = 0 where it lies in the bracket.  Otherwise the truth
+            # flipped inside the tolerance band: locate its middle, so that the located state
+            # is within tolerance by a margin and stays so after rounding (never on the band's edge).
+            if np.sign(g_a[k]) != np.sign(g_b[k]):
+                level = 0.0
+            else:
+                inside = min(abs(g_a[k]), abs(g_b[k]))
+                level = 0.5 * (inside + self.event_tol) * np.sign(g_b[k])
+
+            def f(time: float, k=k, level=level) -> float:
+                return self.relation_values(rt, time, y_at(time))[k] - level
+
+            # The bracket's ends through the dense output itself, so brentq sees a sign change
+            # consistent with its own evaluations (the step-end state and the interpolant differ by rounding).
+            fa, fb = f(t_a), f(t_b)
+            if fa == 0.0:
+                crossings.append((t_a, k))
+                continue
+            if fb == 0.0 or np.sign(fa) == np.sign(fb):
+                crossings.append((t_b, k))
+                continue
+            root = optimize.brentq(f, t_a, t_b, xtol=4 * np.finfo(float).eps * max(1.0, abs(t_b)), rtol=4 * np.finfo(float).eps)
+            crossings.append((root, k))
+        crossings.sort()
+        handled = 0
+        while handled < len(crossings):
+            t_c = crossings[handled][0]
+            group = [k for (tc, k) in crossings[handled:] if tc - t_c <= 4 * np.finfo(float).eps * max(1.0, abs(t_c))]
+            handled += len(group)
+            y_c = y_at(t_c)
+            g_c = self.relation_values(rt, t_c, y_c)
+            self.check_finite(g_c, f"a guard or invariant of mode '{self.mode}'", t_c, np.concatenate([y_c, discrete]))
+            truth = rt.truth(g_c)
+            # Just after the crossing: a crossing 'le' relation has the truth of the bracket's end.
+            after = truth.copy()
+            for k in group:
+                if rt.le[k]:
+                    after[k] = g_b[k] <= self.event_tol
+            if disarmed is not None and not (self.guard_holds(rt, disarmed, truth) and self.guard_holds(rt, disarmed, after)):
+                disarmed = None
+            enabled = [tr for tr, holds in rt.guards if tr.number != disarmed and holds(after)]
+            if enabled:
+                return t_c, y_c, disarmed, "jump", enabled
+            if rt.invariant is not None and not rt.invariant(after):
+                # Flow cannot go on: the transition just taken is no longer kept back.
+                enabled = [tr for tr, holds in rt.guards if tr.number == disarmed and holds(after)]
+                return t_c, y_c, None, ("jump" if enabled else "blocked"), enabled or None
+        return None

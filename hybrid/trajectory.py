@@ -1,0 +1,192 @@
+"""The result of a simulation: a hybrid trajectory on the hybrid time domain (t, j)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import SimulationError
+
+
+@dataclass(frozen=True)
+class Jump:
+    """One discrete transition: at time ``t`` from jump count ``j`` to ``j + 1``."""
+
+    t: float
+    j: int
+    source: str
+    target: str
+    label: str
+    pre: dict[str, float]
+    post: dict[str, float]
+
+
+@dataclass
+class Segment:
+    """One interval of flow: [t_start, t_end] at jump count j in one mode."""
+
+    j: int
+    mode: str
+    t_start: float
+    t_end: float
+    times: list[float]          # step boundaries
+    interpolants: list[Any]     # scipy DenseOutput per step
+    discrete: np.ndarray        # discrete state values during the segment
+    start: np.ndarray           # full state at t_start (used when the segment has no steps)
+
+
+class HybridTrajectory:
+    """Samples ``t``, ``j``, ``mode``, ``x`` (samples x states), with pre- and
+    post-jump samples both kept, plus the jumps and why the run ended.
+
+    ``termination`` is one of ``"t_final"``, ``"terminal"``, ``"zeno"``,
+    ``"blocked"``, ``"max_jumps"``; ``status`` is 0 for ``t_final`` and
+    ``terminal``, 1 otherwise; ``message`` says more, and for Zeno
+    ``zeno_time`` is the estimated accumulation time.
+    """
+
+    def __init__(self, *, t, j, mode, x, state_names, jumps, termination, message,
+                 zeno_time=None, segments=None, outputs_fn=None, outputs=None, automaton_name="") -> None:
+        self.t = np.asarray(t, dtype=float)
+        self.j = np.asarray(j, dtype=int)
+        self.mode = np.asarray(mode, dtype=str)
+        self.x = np.asarray(x, dtype=float).reshape(len(self.t), len(state_names))
+        self.state_names = tuple(state_names)
+        self.jumps: list[Jump] = list(jumps)
+        self.termination = termination
+        self.message = message
+        self.zeno_time = zeno_time
+        self.automaton_name = automaton_name
+        self._segments: list[Segment] = segments or []
+        self._outputs_fn = outputs_fn
+        self._outputs: dict[str, np.ndarray] = dict(outputs or {})
+
+    @property
+    def status(self) -> int:
+        return 0 if self.termination in ("t_final", "terminal") else 1
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    @property
+    def t_final(self) -> float:
+        return float(self.t[-1]) if len(self.t) else float("nan")
+
+    @property
+    def final_state(self) -> dict[str, float]:
+        return dict(zip(self.state_names, map(float, self.x[-1])))
+
+    @property
+    def final_mode(self) -> str:
+        return str(self.mode[-1])
+
+    def state(self, name: str) -> np.ndarray:
+        """The samples of one state."""
+        try:
+            return self.x[:, self.state_names.index(name)]
+        except ValueError:
+            raise KeyError(f"no state '{name}' (states: {', '.join(self.state_names)})") from None
+
+    def output(self, name: str) -> np.ndarray:
+        """The samples of a mode output (NaN at samples in modes without it)."""
+        if name not in self._outputs:
+            if self._outputs_fn is None:
+                raise KeyError(f"no output '{name}' on this trajectory")
+            self._outputs[name] = self._outputs_fn(self, name)
+        return self._outputs[name]
+
+    def at(self, t: float, j: int | None = None) -> dict[str, float]:
+        """The state at time ``t`` (and jump count ``j``; default the last j at t),
+        from the solver's dense output; linear between samples for a loaded file."""
+        candidates = [s for s in self._segments if s.t_start - 1e-12 <= t <= s.t_end + 1e-12 and (j is None or s.j == j)]
+        if self._segments:
+            if not candidates:
+                raise ValueError(f"t = {t} (j = {j}) is not in the hybrid time domain of this trajectory")
+            seg = candidates[-1]
+            nc = len(self.state_names) - len(seg.discrete)
+            if seg.interpolants:
+                k = int(np.clip(np.searchsorted(seg.times, t, side="right") - 1, 0, len(seg.interpolants) - 1))
+                cont = np.asarray(seg.interpolants[k](t), dtype=float).reshape(-1)[:nc]
+            else:
+                cont = seg.start[:nc]
+            return dict(zip(self.state_names, map(float, np.concatenate([cont, seg.discrete]))))
+        mask = np.ones(len(self.t), bool) if j is None else self.j == j
+        if j is None:
+            mask &= self.j == self.j[np.searchsorted(self.t, t, side="right") - 1] if len(self.t) else mask
+        ts, xs = self.t[mask], self.x[mask]
+        if not len(ts) or t < ts[0] - 1e-12 or t > ts[-1] + 1e-12:
+            raise ValueError(f"t = {t} (j = {j}) is not in the hybrid time domain of this trajectory")
+        return {n: float(np.interp(t, ts, xs[:, k])) for k, n in enumerate(self.state_names)}
+
+    # ------------------------------------------------------------- files
+    def save(self, path: str | Path, outputs: list[str] | None = None) -> None:
+        """Write an ``.npz`` file (arrays plus JSON metadata; no pickle)."""
+        meta = {"state_names": list(self.state_names), "jumps": [asdict(jp) for jp in self.jumps],
+                "termination": self.termination, "message": self.message, "zeno_time": self.zeno_time,
+                "automaton": self.automaton_name}
+        arrays = {"t": self.t, "j": self.j, "mode": self.mode, "x": self.x}
+        for name in outputs or []:
+            arrays[f"output:{name}"] = self.output(name)
+        np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "HybridTrajectory":
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            outputs = {k.split(":", 1)[1]: data[k] for k in data.files if k.startswith("output:")}
+            return cls(t=data["t"], j=data["j"], mode=data["mode"], x=data["x"], state_names=meta["state_names"],
+                       jumps=[Jump(**jp) for jp in meta["jumps"]], termination=meta["termination"],
+                       message=meta["message"], zeno_time=meta["zeno_time"], outputs=outputs,
+                       automaton_name=meta.get("automaton", ""))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data for JSON: samples, jumps and termination."""
+        return {"automaton": self.automaton_name, "termination": self.termination, "message": self.message,
+                "zeno_time": self.zeno_time, "states": list(self.state_names),
+                "t": self.t.tolist(), "j": self.j.tolist(), "mode": self.mode.tolist(), "x": self.x.tolist(),
+                "jumps": [asdict(jp) for jp in self.jumps]}
+
+    # -------------------------------------------------------------- views
+    def plot(self, states: list[str] | None = None, ax=None):
+        """States against t, one line per flow interval, with dotted jump markers."""
+        import matplotlib.pyplot as plt
+
+        names = states or list(self.state_names)
+        if ax is None:
+            _, ax = plt.subplots(figsize=(8, 4))
+        for k, name in enumerate(names):
+            values = self.state(name)
+            color = f"C{k}"
+            for jj in np.unique(self.j):
+                sel = self.j == jj
+                ax.plot(self.t[sel], values[sel], color=color, label=name if jj == self.j[0] else None)
+        for jp in self.jumps:
+            ax.axvline(jp.t, color="0.7", lw=0.6, ls=":", zorder=0)
+        ax.set_xlabel("t")
+        ax.legend(loc="best")
+        ax.set_title(f"{self.automaton_name}: {len(self.jumps)} jumps, {self.termination}")
+        return ax
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __repr__(self) -> str:
+        return (f"HybridTrajectory({self.automaton_name!r}, {len(self.t)} samples, t in "
+                f"[{self.t[0]:g}, {self.t[-1]:g}], {len(self.jumps)} jumps, termination={self.termination!r})")
+
+    def _repr_markdown_(self) -> str:
+        rows = "\n".join(f"| {jp.t:.6g} | {jp.j} | {jp.source} | {jp.target} | {jp.label} |" for jp in self.jumps[:10])
+        more = f"\n\n... and {len(self.jumps) - 10} more jumps" if len(self.jumps) > 10 else ""
+        return (f"**HybridTrajectory** `{self.automaton_name}`: {len(self.t)} samples, "
+                f"t in [{self.t[0]:g}, {self.t[-1]:g}], termination `{self.termination}` ({self.message})\n\n"
+                f"| t | j | source | target | label |\n|---|---|---|---|---|\n{rows}{more}")
+
+
+def _raise(message: str, trajectory: HybridTrajectory, t: float, mode: str, state: dict[str, float]) -> None:
+    raise SimulationError(f"{message} (t = {t:.10g}, mode '{mode}', state {state})",
+                          t=t, mode=mode, state=state, trajectory=trajectory)
