@@ -76,7 +76,7 @@ def draw(automaton: "Automaton", path: str) -> None:
     import matplotlib.pyplot as plt
 
     graph = mode_graph(automaton)
-    fig, ax = plt.subplots(figsize=(max(4, 2.2 * len(graph)), 3.5))
+    fig, ax = plt.subplots(figsize=(max(4.5, 2.5 * len(graph)), 4))
     pos = nx.circular_layout(graph) if len(graph) > 2 else {n: (k, 0) for k, n in enumerate(graph)}
     colors = ["#cde" if not graph.nodes[n]["terminal"] else "#dec" for n in graph]
     nx.draw_networkx_nodes(graph, pos, ax=ax, node_color=colors, node_size=2600, edgecolors="k")
@@ -85,17 +85,32 @@ def draw(automaton: "Automaton", path: str) -> None:
     for u, v, data in graph.edges(data=True):
         n = seen.get((u, v), 0)
         seen[(u, v)] = n + 1
-        rad = 0.25 + 0.15 * n if u != v else 0.0
-        nx.draw_networkx_edges(graph, pos, edgelist=[(u, v)], ax=ax, arrows=True, arrowsize=18,
-                               connectionstyle=f"arc3,rad={rad}", node_size=2600)
         (x0, y0), (x1, y1) = pos[u], pos[v]
-        text = (data["label"] or "") + f"\n[{data['guard']}]"
-        offset = 0.12 * (n + 1) if u != v else 0.35
-        ax.text((x0 + x1) / 2, (y0 + y1) / 2 + offset * (1 if n % 2 == 0 else -1), text, ha="center",
-                fontsize=7, bbox={"fc": "white", "ec": "none", "alpha": 0.8})
+        text = (data["label"] + "\n" if data["label"] else "") + f"[{data['guard']}]"
+        if u == v:
+            # networkx sizes self-loops in screen units, which overflow small figures.
+            from matplotlib.patches import FancyArrowPatch
+
+            grow = 0.08 * n
+            ax.add_patch(FancyArrowPatch((x0 - 0.1, y0 + 0.15), (x0 + 0.1, y0 + 0.15), arrowstyle="-|>",
+                                         mutation_scale=14, connectionstyle=f"arc3,rad={-1.9 - grow}", color="k"))
+            lx, ly = x0, y0 + 0.42 + grow
+        else:
+            rad = 0.2 + 0.12 * n
+            nx.draw_networkx_edges(graph, pos, edgelist=[(u, v)], ax=ax, arrows=True, arrowsize=18,
+                                   connectionstyle=f"arc3,rad={rad}", node_size=2600)
+            # Midpoint of matplotlib's arc3 Bezier curve: chord middle + rad/2 * (dy, -dx).
+            lx = (x0 + x1) / 2 + 0.5 * rad * (y1 - y0)
+            ly = (y0 + y1) / 2 - 0.5 * rad * (x1 - x0)
+        ax.text(lx, ly, text, ha="center", va="center", fontsize=7,
+                bbox={"fc": "white", "ec": "0.8", "alpha": 0.9})
     ax.set_title(automaton.name)
+    xs = [p[0] for p in pos.values()]
+    ys = [p[1] for p in pos.values()]
+    ax.set_xlim(min(xs) - 0.6, max(xs) + 0.6)
+    ax.set_ylim(min(ys) - 0.6, max(ys) + 0.7)
+    ax.set_aspect("equal")
     ax.axis("off")
-    ax.margins(0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -160,17 +160,39 @@ class HybridTrajectory:
         if ax is None:
             _, ax = plt.subplots(figsize=(8, 4))
         for k, name in enumerate(names):
-            values = self.state(name)
+            column = self.state_names.index(name)
             color = f"C{k}"
-            for jj in np.unique(self.j):
-                sel = self.j == jj
-                ax.plot(self.t[sel], values[sel], color=color, label=name if jj == self.j[0] else None)
+            for n, (ts, xs) in enumerate(self._flow_curves()):
+                ax.plot(ts, xs[:, column], color=color, label=name if n == 0 else None)
         for jp in self.jumps:
             ax.axvline(jp.t, color="0.7", lw=0.6, ls=":", zorder=0)
         ax.set_xlabel("t")
         ax.legend(loc="best")
         ax.set_title(f"{self.automaton_name}: {len(self.jumps)} jumps, {self.termination}")
         return ax
+
+    def _flow_curves(self, per_step: int = 8):
+        """(t, x) of each flow interval: from the dense output where there is
+        one (smooth curves), else the samples."""
+        if not self._segments:
+            for jj in np.unique(self.j):
+                sel = self.j == jj
+                yield self.t[sel], self.x[sel]
+            return
+        for seg in self._segments:
+            if not seg.interpolants:
+                continue
+            ts, xs = [], []
+            for k, interp in enumerate(seg.interpolants):
+                grid = np.linspace(seg.times[k], seg.times[k + 1], per_step + 1)[:-1]
+                ts.append(grid)
+                xs.append(np.asarray(interp(grid)).reshape(-1, len(grid)).T)
+            end = np.asarray(seg.interpolants[-1](seg.t_end)).reshape(-1)
+            ts.append([seg.t_end])
+            xs.append(end[None, :])
+            cont = np.vstack(xs)[:, :len(self.state_names) - len(seg.discrete)]
+            disc = np.broadcast_to(seg.discrete, (len(cont), len(seg.discrete)))
+            yield np.concatenate(ts), np.hstack([cont, disc])
 
     def __len__(self) -> int:
         return len(self.t)

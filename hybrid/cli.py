@@ -1,0 +1,146 @@
+"""The ``hybrid`` command: the one composition root (it may import every package).
+
+Errors are one line on stderr with exit code 2 (``--verbose`` shows the traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+import hybrid
+
+EXAMPLES = {
+    "simulate": """examples:
+  hybrid simulate bouncing_ball --t-final 10
+  hybrid simulate models/thermostat.toml --t-final 100 --param a=0.2 --plot thermostat.png
+  hybrid simulate my_model.toml --json trajectory.json""",
+    "graph": """examples:
+  hybrid graph thermostat --out thermostat.dot
+  hybrid graph models/thermostat.toml --out thermostat.png""",
+}
+
+
+def _resolve(model: str) -> hybrid.Automaton:
+    path = Path(model)
+    if path.suffix.lower() in (".toml", ".json") or path.exists():
+        return hybrid.load(path)
+    from models import load_builtin
+
+    return load_builtin(model)
+
+
+def _parse_param(text: str) -> tuple[str, float | list[float]]:
+    if "=" not in text:
+        raise hybrid.ModelError(f"--param '{text}': expected NAME=VALUE")
+    name, value = text.split("=", 1)
+    try:
+        # TOML's value grammar reads numbers and [lists] without running anything.
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        raise hybrid.ModelError(f"--param '{text}': '{value}' is not a number or a list of numbers") from None
+    return name.strip(), parsed
+
+
+def _format_state(state: dict[str, float]) -> str:
+    return ", ".join(f"{k} = {v:.10g}" for k, v in state.items())
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    model = _resolve(args.model)
+    params = dict(_parse_param(p) for p in args.param)
+    if params:
+        model = model.with_params(**params)
+    options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps}
+    if args.max_step is not None:
+        options["max_step"] = args.max_step
+    try:
+        traj = hybrid.simulate(model, args.t_final, **options)
+        error = None
+    except hybrid.SimulationError as exc:
+        traj, error = exc.trajectory, exc
+    print(f"model        {model.name}")
+    print(f"termination  {traj.termination if error is None else 'error'}: {traj.message if error is None else error}")
+    print(f"jumps        {len(traj.jumps)}")
+    print(f"final time   {traj.t_final:.10g}")
+    print(f"final mode   {traj.final_mode}")
+    print(f"final state  {_format_state(traj.final_state)}")
+    if traj.zeno_time is not None:
+        print(f"zeno time    {traj.zeno_time:.10g}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(traj.to_dict()) + "\n")
+        print(f"wrote        {args.json}")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        ax = traj.plot()
+        ax.figure.tight_layout()
+        ax.figure.savefig(args.plot, dpi=120)
+        plt.close(ax.figure)
+        print(f"wrote        {args.plot}")
+    return 0 if error is None else 1
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    model = _resolve(args.model)
+    out = Path(args.out) if args.out else None
+    if out is None:
+        sys.stdout.write(hybrid.to_dot(model))
+    elif out.suffix.lower() == ".dot":
+        out.write_text(hybrid.to_dot(model))
+        print(f"wrote {out}")
+    elif out.suffix.lower() in (".png", ".svg", ".pdf"):
+        hybrid.draw(model, str(out))
+        print(f"wrote {out}")
+    else:
+        raise hybrid.ModelError(f"--out {out}: use a .dot, .png, .svg or .pdf file")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="hybrid", description="Hybrid automata: simulate, draw and verify.")
+    top.add_argument("--verbose", action="store_true", help="show the traceback of an error")
+    sub = top.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="simulate a model file or a shipped model",
+                         epilog=EXAMPLES["simulate"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    sim.add_argument("model", help="a .toml/.json model file, or the name of a shipped model")
+    sim.add_argument("--t-final", type=float, default=10.0, help="end time (default 10)")
+    sim.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
+    sim.add_argument("--method", default="LSODA", help="scipy stepper (LSODA, RK45, DOP853, Radau, BDF, RK23)")
+    sim.add_argument("--rtol", type=float, default=1e-8)
+    sim.add_argument("--atol", type=float, default=1e-10)
+    sim.add_argument("--max-step", type=float, default=None)
+    sim.add_argument("--max-jumps", type=int, default=10_000)
+    sim.add_argument("--plot", metavar="PNG", help="write a plot of the states")
+    sim.add_argument("--json", metavar="FILE", help="write the trajectory as JSON")
+    sim.set_defaults(run=cmd_simulate)
+
+    graph = sub.add_parser("graph", help="the mode graph as Graphviz DOT or an image",
+                           epilog=EXAMPLES["graph"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    graph.add_argument("model", help="a .toml/.json model file, or the name of a shipped model")
+    graph.add_argument("--out", help="output .dot, .png, .svg or .pdf (default: DOT on stdout)")
+    graph.set_defaults(run=cmd_graph)
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (hybrid.ModelError, hybrid.SimulationError, OSError, KeyError) as exc:
+        if args.verbose:
+            raise
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"hybrid: error: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
