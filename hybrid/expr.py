@@ -72,22 +72,20 @@ def symbols(names: str | Sequence[str]) -> tuple[ca.SX, ...]:
 class Relation:
     """One comparison, normalised to a zero-crossing function ``g``.
 
-    ``kind`` is ``"le"`` (holds iff g <= 0; ``a < b``, ``a <= b``, ``a > b``
-    and ``a >= b`` all become this), ``"eq"`` (g == 0) or ``"ne"`` (g != 0).
-    Strict and non-strict relations differ only on the boundary, a set the
-    event semantics treats with a tolerance anyway (docs/semantics.md).
+    ``kind`` is ``"le"`` (holds iff g <= 0: ``a <= b`` and ``a >= b``),
+    ``"lt"`` (g < 0: ``a < b`` and ``a > b``), ``"eq"`` (g == 0) or ``"ne"``
+    (g != 0).  The simulator evaluates them with a tolerance
+    (docs/semantics.md): a closed relation holds up to ``tol`` past its
+    boundary, an open one only ``tol`` inside it.
     """
 
     g: ca.SX
     kind: str
     text: str
+    sx: ca.SX  # the comparison as written, for numeric use (strictness kept)
 
     def to_sx(self) -> ca.SX:
-        if self.kind == "le":
-            return self.g <= 0
-        if self.kind == "eq":
-            return self.g == 0
-        return self.g != 0
+        return self.sx
 
 
 @dataclass(frozen=True, eq=False)
@@ -308,14 +306,18 @@ class _Parser:
         for op, right_node in zip(node.ops, node.comparators):
             right = self.numeric(right_node, "a number on each side of a comparison")
             text = ast.get_source_segment(self.text, node) or self.text
-            if isinstance(op, (ast.Lt, ast.LtE)):
-                parts.append(Relation(left - right, "le", text))
-            elif isinstance(op, (ast.Gt, ast.GtE)):
-                parts.append(Relation(right - left, "le", text))
+            if isinstance(op, ast.Lt):
+                parts.append(Relation(left - right, "lt", text, left < right))
+            elif isinstance(op, ast.LtE):
+                parts.append(Relation(left - right, "le", text, left <= right))
+            elif isinstance(op, ast.Gt):
+                parts.append(Relation(right - left, "lt", text, left > right))
+            elif isinstance(op, ast.GtE):
+                parts.append(Relation(right - left, "le", text, left >= right))
             elif isinstance(op, ast.Eq):
-                parts.append(Relation(left - right, "eq", text))
+                parts.append(Relation(left - right, "eq", text, left == right))
             elif isinstance(op, ast.NotEq):
-                parts.append(Relation(left - right, "ne", text))
+                parts.append(Relation(left - right, "ne", text, left != right))
             else:
                 raise self.fail(node, f"comparison '{type(op).__name__}' is not allowed")
             left = right

@@ -40,8 +40,12 @@ class _ModeRuntime:
         self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
         kinds = np.array([r.kind for r in info.relations])
         self.le = kinds == "le"
+        self.lt = kinds == "lt"
         self.eq = kinds == "eq"
         self.ne = kinds == "ne"
+        self.ordered = self.le | self.lt
+        # Where each relation's truth flips: g = threshold (signed by side for eq/ne).
+        self.threshold = np.where(self.le, tol, np.where(self.lt, -tol, tol))
         self.tol = tol
         index = {id(r): k for k, r in enumerate(info.relations)}
         # Relations are shared by text, so a guard's atoms map to the mode's list by (kind, g).
@@ -56,6 +60,7 @@ class _ModeRuntime:
     def truth(self, g: np.ndarray) -> np.ndarray:
         out = np.empty(g.shape, dtype=bool)
         out[self.le] = g[self.le] <= self.tol
+        out[self.lt] = g[self.lt] < -self.tol
         out[self.eq] = np.abs(g[self.eq]) <= self.tol
         out[self.ne] = np.abs(g[self.ne]) > self.tol
         return out
@@ -415,7 +420,7 @@ class _Run:
                 self.check_finite(g_k, f"a guard or invariant of mode '{self.mode}'", ts_k,
                                   np.concatenate([ys_k, discrete]))
                 truth_k = rt.truth(g_k)
-                changed = (truth_k != truth_prev) | ((np.sign(g_k) != np.sign(g_prev)) & ~rt.le)
+                changed = (truth_k != truth_prev) | ((np.sign(g_k) != np.sign(g_prev)) & ~rt.ordered)
                 if changed.any():
                     event = self.locate(rt, dense, left_t, ts_k, g_prev, g_k, changed, discrete, disarmed)
                     if event is not None:
@@ -466,8 +471,11 @@ class _Run:
             if np.sign(g_a[k]) != np.sign(g_b[k]):
                 level = 0.0
             else:
-                inside = min(abs(g_a[k]), abs(g_b[k]))
-                level = 0.5 * (inside + self.event_tol) * np.sign(g_b[k])
+                truth_a = rt.truth(g_a)[k]
+                # The end on the inner side of the band edge: true for le/lt/eq, false for ne.
+                inner = g_a[k] if truth_a != bool(rt.ne[k]) else g_b[k]
+                edge = rt.threshold[k] if rt.ordered[k] else self.event_tol * np.sign(g_b[k])
+                level = 0.5 * (inner + edge)
 
             def f(time: float, k=k, level=level) -> float:
                 return self.relation_values(rt, time, y_at(time))[k] - level
@@ -493,11 +501,12 @@ class _Run:
             g_c = self.relation_values(rt, t_c, y_c)
             self.check_finite(g_c, f"a guard or invariant of mode '{self.mode}'", t_c, np.concatenate([y_c, discrete]))
             truth = rt.truth(g_c)
-            # Just after the crossing: a crossing 'le' relation has the truth of the bracket's end.
+            # Just after the crossing: a crossing inequality has the truth of the bracket's end.
             after = truth.copy()
+            truth_b = rt.truth(g_b)
             for k in group:
-                if rt.le[k]:
-                    after[k] = g_b[k] <= self.event_tol
+                if rt.ordered[k]:
+                    after[k] = truth_b[k]
             if disarmed is not None and not (self.guard_holds(rt, disarmed, truth) and self.guard_holds(rt, disarmed, after)):
                 disarmed = None
             enabled = [tr for tr, holds in rt.guards if tr.number != disarmed and holds(after)]

@@ -1,0 +1,350 @@
+import math
+
+import numpy as np
+import pytest
+
+import hybrid
+from hybrid import Automaton, Mode, ModelError, SimulationError, Transition
+from models import bouncing_ball, load_builtin, sampled_data, thermostat
+
+
+def impacts(traj):
+    return np.array([jp.t for jp in traj.jumps if jp.label == "bounce"])
+
+
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "DOP853", "Radau"])
+def test_ball_impact_times_match_closed_form(method):
+    ball = bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0))
+    traj = hybrid.simulate(ball, 20.0, method=method, rtol=1e-10, atol=1e-12)
+    times = impacts(traj)
+    assert len(times) >= 35
+    exact = np.array(bouncing_ball.impact_times(ball, len(times)))
+    assert np.max(np.abs(times[:35] - exact[:35])) < 1e-7
+
+
+def test_ball_zeno_time_is_reported():
+    for e, height in [(0.8, 1.0), (0.5, 2.0), (0.9, 0.3)]:
+        ball = bouncing_ball.build(e=e, height=height)
+        traj = hybrid.simulate(ball, 100.0, rtol=1e-10, atol=1e-12)
+        assert traj.termination == "zeno", traj.message
+        assert traj.zeno_time == pytest.approx(bouncing_ball.zeno_time(ball), abs=1e-2)
+        assert traj.status == 1 and not traj.success
+
+
+def test_ball_energy_drops_by_e_squared_each_bounce():
+    ball = bouncing_ball.build(e=0.7, height=2.0)
+    g, e = ball.params["g"], ball.params["e"]
+    traj = hybrid.simulate(ball, 10.0, rtol=1e-10, atol=1e-12)
+
+    def energy(state):
+        return g * state["x"] + 0.5 * state["v"] ** 2
+
+    pre = np.array([energy(jp.pre) for jp in traj.jumps[:20]])
+    post = np.array([energy(jp.post) for jp in traj.jumps[:20]])
+    assert np.allclose(post, e ** 2 * pre, rtol=1e-9, atol=1e-12)
+    # The flow conserves energy, so the energy before bounce k+1 is e^2 times that before bounce k.
+    assert np.allclose(pre[1:], e ** 2 * pre[:-1], rtol=1e-7)
+
+
+def test_thermostat_switching_times_match_closed_form():
+    model = thermostat.build()
+    traj = hybrid.simulate(model, 1000.0, rtol=1e-10, atol=1e-12)
+    assert traj.termination == "t_final"
+    assert len(traj.jumps) == 247
+    exact = np.array(thermostat.switch_times(model, 247))
+    assert np.max(np.abs(impacts_all(traj) - exact)) < 1e-6
+    labels = [jp.label for jp in traj.jumps]
+    assert labels[:3] == ["switch off", "switch on", "switch off"]
+    assert all(abs(jp.pre["x"] - (22.0 if jp.label == "switch off" else 18.0)) < 1e-8 for jp in traj.jumps)
+
+
+def impacts_all(traj):
+    return np.array([jp.t for jp in traj.jumps])
+
+
+def test_sampled_data_matches_exact_discretisation():
+    model = sampled_data.build()
+    traj = hybrid.simulate(model, 2.0, rtol=1e-11, atol=1e-13)
+    xs = np.array([jp.pre["x"] for jp in traj.jumps])
+    assert len(xs) == 21
+    assert np.allclose(xs, sampled_data.samples(model, len(xs)), rtol=1e-8, atol=1e-12)
+    assert np.allclose([jp.t for jp in traj.jumps], np.arange(21) * 0.1, atol=1e-9)
+    assert np.allclose(traj.output("error"), np.abs(traj.state("x")))
+
+
+def test_python_toml_json_give_identical_trajectories(tmp_path):
+    python_ball = bouncing_ball.build()
+    file_ball = load_builtin("bouncing_ball")
+    hybrid.dump(python_ball, tmp_path / "b.json")
+    hybrid.dump(file_ball, tmp_path / "b.toml")
+    runs = [hybrid.simulate(m, 3.0, rtol=1e-10) for m in
+            (python_ball, file_ball, hybrid.load(tmp_path / "b.json"), hybrid.load(tmp_path / "b.toml"))]
+    for other in runs[1:]:
+        assert np.array_equal(other.t, runs[0].t)
+        assert np.array_equal(other.x, runs[0].x)
+        assert [jp.t for jp in other.jumps] == [jp.t for jp in runs[0].jumps]
+
+
+def exp_decay(k=1.0):
+    return Automaton(name="decay", states=["x"], params={"k": k}, modes=[Mode("on", {"x": "-k*x"})],
+                     transitions=[], initial={"mode": "on", "state": {"x": 1.0}})
+
+
+def test_flow_matches_exponential_and_dense_output():
+    traj = hybrid.simulate(exp_decay(0.5), 4.0, rtol=1e-11, atol=1e-13)
+    assert traj.termination == "t_final" and traj.t[-1] == 4.0
+    assert np.allclose(traj.state("x"), np.exp(-0.5 * traj.t), rtol=1e-9)
+    for t in (0.3, 1.7, 3.99):
+        assert traj.at(t)["x"] == pytest.approx(math.exp(-0.5 * t), rel=1e-8)
+    with pytest.raises(ValueError):
+        traj.at(5.0)
+
+
+def test_params_override_without_rebuilding():
+    model = exp_decay(1.0)
+    traj = hybrid.simulate(model, 1.0, params={"k": 2.0}, rtol=1e-11, atol=1e-13)
+    assert traj.final_state["x"] == pytest.approx(math.exp(-2.0), rel=1e-8)
+    with pytest.raises(ModelError, match="unknown parameter"):
+        hybrid.simulate(model, 1.0, params={"q": 2.0})
+
+
+def test_t_eval_gives_those_samples_plus_jump_samples():
+    traj = hybrid.simulate(exp_decay(), 2.0, t_eval=np.linspace(0, 2, 11), rtol=1e-10)
+    assert np.allclose(traj.t, np.linspace(0, 2, 11))
+    ball = hybrid.simulate(bouncing_ball.build(), 1.0, t_eval=[0.25, 0.5, 0.75])
+    t1 = bouncing_ball.first_impact(bouncing_ball.build())
+    assert list(ball.t[:2]) == [0.0, 0.25] and np.count_nonzero(np.isclose(ball.t, t1)) == 2
+
+
+def test_time_guard_fires_exactly():
+    model = Automaton(name="timer", states=["x"], params={"T": 1.5},
+                      modes=[Mode("a", {"x": "1"}), Mode("b", {"x": "-1"})],
+                      transitions=[Transition("a", "b", "t >= T", label="timeout")],
+                      initial={"mode": "a", "state": {"x": 0.0}})
+    traj = hybrid.simulate(model, 3.0, rtol=1e-10)
+    (jump,) = traj.jumps
+    assert jump.t == pytest.approx(1.5, abs=1e-12)
+    assert traj.final_state["x"] == pytest.approx(0.0, abs=1e-9)
+    assert traj.final_mode == "b"
+
+
+def window_model():
+    return Automaton(name="window", states=["x"], params={},
+                     modes=[Mode("a", {"x": "1"}), Mode("b", {}, terminal=True)],
+                     transitions=[Transition("a", "b", "(x - 30)*(x - 33) <= 0", label="enter")],
+                     initial={"mode": "a", "state": {"x": 0.0}})
+
+
+def test_crossing_inside_one_step_is_found():
+    from scipy.integrate import solve_ivp
+
+    # The guard holds only for x in [30, 33]; LSODA steps straight over it, so a check
+    # of signs at step ends (what solve_ivp does) misses it.
+    missed = solve_ivp(lambda t, y: [1.0], (0, 100), [0.0], method="LSODA", rtol=1e-8, atol=1e-10,
+                       events=lambda t, y: (y[0] - 30) * (y[0] - 33))
+    assert missed.t_events[0].size == 0
+    steps = np.diff(missed.t)
+    assert steps.max() > 3.0
+    traj = hybrid.simulate(window_model(), 100.0, method="LSODA")
+    assert traj.termination == "terminal"
+    assert traj.jumps[0].t == pytest.approx(30.0, abs=1e-9)
+
+
+def test_bounded_step_finds_what_sampling_alone_misses():
+    # RK45 takes a step of ~89 here: even sampled at 4 interior points, the window
+    # can fall between samples; max_step bounds that (documented in docs/semantics.md).
+    traj = hybrid.simulate(window_model(), 100.0, method="RK45", max_step=1.0)
+    assert traj.termination == "terminal" and traj.jumps[0].t == pytest.approx(30.0, abs=1e-9)
+
+
+def test_terminal_blocked_and_max_jumps():
+    ball = bouncing_ball.build()
+    assert hybrid.simulate(ball, 100.0, max_jumps=5).termination == "max_jumps"
+    stuck = Automaton(name="stuck", states=["x"], params={}, modes=[Mode("m", {"x": "1"}, invariant="x <= 1")],
+                      transitions=[], initial={"mode": "m", "state": {"x": 0.0}})
+    traj = hybrid.simulate(stuck, 5.0)
+    assert traj.termination == "blocked" and traj.t[-1] == pytest.approx(1.0, abs=1e-9)
+    start_outside = hybrid.simulate(stuck, 5.0, x0={"x": 2.0})
+    assert start_outside.termination == "blocked" and start_outside.t[-1] == 0.0
+
+
+def test_jump_chain_at_one_instant_counts_j():
+    model = Automaton(name="chain", states=["x"], params={},
+                      modes=[Mode("a", {"x": "1"}), Mode("b", {"x": "1"}), Mode("c", {"x": "1"}),
+                             Mode("d", {}, terminal=True)],
+                      transitions=[Transition("a", "b", "x >= 1", {"x": "x + 1"}),
+                                   Transition("b", "c", "x >= 2", {"x": "x + 1"}),
+                                   Transition("c", "d", "x >= 3")],
+                      initial={"mode": "a", "state": {"x": 0.0}})
+    traj = hybrid.simulate(model, 10.0)
+    assert traj.termination == "terminal"
+    assert [jp.j for jp in traj.jumps] == [0, 1, 2]
+    assert all(jp.t == traj.jumps[0].t for jp in traj.jumps)
+    assert list(traj.j[-4:]) == [0, 1, 2, 3] and list(traj.mode[-4:]) == ["a", "b", "c", "d"]
+
+
+def test_last_transition_does_not_refire_on_its_boundary():
+    # Guard x <= 0 alone: right after the reset the state still satisfies it.
+    model = Automaton(name="ball2", states=["x", "v"], params={"e": 0.5},
+                      modes=[Mode("fly", {"x": "v", "v": "-9.81"}, invariant="x >= 0")],
+                      transitions=[Transition("fly", "fly", "x <= 0", {"v": "-e*v"}, label="bounce")],
+                      initial={"mode": "fly", "state": {"x": 1.0, "v": 0.0}})
+    traj = hybrid.simulate(model, 1.0, rtol=1e-10)
+    assert len(traj.jumps) == 2
+    gaps = np.diff([jp.t for jp in traj.jumps])
+    assert gaps[0] == pytest.approx(2 * 0.5 * math.sqrt(2 / 9.81), rel=1e-8)
+
+
+def test_priorities_and_ties():
+    def model(p1, p2):
+        return Automaton(name="tie", states=["x"], params={},
+                         modes=[Mode("a", {"x": "1"}), Mode("b", {}), Mode("c", {})],
+                         transitions=[Transition("a", "b", "x >= 1", priority=p1, label="to b"),
+                                      Transition("a", "c", "x >= 1", priority=p2, label="to c")],
+                         initial={"mode": "a", "state": {"x": 0.0}})
+    assert hybrid.simulate(model(1, 2), 2.0).jumps[0].target == "c"
+    assert hybrid.simulate(model(3, 2), 2.0).jumps[0].target == "b"
+    with pytest.raises(SimulationError, match="'to b' and 'to c' are enabled together") as info:
+        hybrid.simulate(model(0, 0), 2.0)
+    assert info.value.t == pytest.approx(1.0) and info.value.mode == "a"
+    assert info.value.trajectory.t[-1] == pytest.approx(1.0)
+    assert hybrid.simulate(model(0, 0), 2.0, ties="declaration").jumps[0].target == "b"
+
+
+def test_nan_in_flow_guard_and_reset_raise_with_context():
+    sqrt_flow = Automaton(name="nan", states=["x"], params={}, modes=[Mode("m", {"x": "-sqrt(x) - 1"})],
+                          transitions=[], initial={"mode": "m", "state": {"x": 1.0}})
+    with pytest.raises(SimulationError, match="flow of mode 'm' is not finite") as info:
+        hybrid.simulate(sqrt_flow, 5.0)
+    err = info.value
+    assert err.mode == "m" and err.t is not None and set(err.state) == {"x"}
+    assert len(err.trajectory.t) >= 1 and err.trajectory.t[-1] <= 1.0
+    bad_reset = Automaton(name="inf", states=["x"], params={}, modes=[Mode("m", {"x": "-1"})],
+                          transitions=[Transition("m", "m", "x <= 0", {"x": "1/x"}, label="divide")],
+                          initial={"mode": "m", "state": {"x": 1.0}})
+    with pytest.raises(SimulationError, match="reset of transition 'divide' is not finite") as info:
+        hybrid.simulate(bad_reset, 5.0)
+    assert info.value.t == pytest.approx(1.0, abs=1e-9)
+    bad_guard = Automaton(name="g", states=["x"], params={}, modes=[Mode("m", {"x": "-1"})],
+                          transitions=[Transition("m", "m", "log(x) <= -50")],
+                          initial={"mode": "m", "state": {"x": 1.0}})
+    with pytest.raises(SimulationError, match="guard or invariant of mode 'm' is not finite"):
+        hybrid.simulate(bad_guard, 5.0)
+
+
+def waypoint_model():
+    return Automaton(
+        name="waypoints", states=["x", "y"], discrete=["i"],
+        params={"wx": [1.0, 1.0, 0.0], "wy": [0.0, 1.0, 1.0], "speed": 1.0},
+        modes=[Mode("go", {"x": "speed*(wx[i] - x)/hypot(wx[i] - x, wy[i] - y)",
+                           "y": "speed*(wy[i] - y)/hypot(wx[i] - x, wy[i] - y)"},
+                    outputs={"distance": "hypot(wx[i] - x, wy[i] - y)"}),
+               Mode("done", {}, terminal=True)],
+        transitions=[Transition("go", "go", "distance <= 0.01 and i < 2", {"i": "i + 1"}, label="next"),
+                     Transition("go", "done", "distance <= 0.01 and i >= 2", label="arrive")],
+        initial={"mode": "go", "state": {"x": 0.0, "y": 0.0, "i": 0}})
+
+
+def test_discrete_state_indexes_parameter_arrays():
+    traj = hybrid.simulate(waypoint_model(), 10.0, rtol=1e-10)
+    assert traj.termination == "terminal"
+    assert [jp.post["i"] for jp in traj.jumps[:2]] == [1.0, 2.0]
+    # Unit speed on straight legs, each ending 0.01 short of its waypoint.
+    position, t, expected = np.zeros(2), 0.0, []
+    for w in ([1.0, 0.0], [1.0, 1.0], [0.0, 1.0]):
+        d = np.hypot(*(np.array(w) - position))
+        t += d - 0.01
+        expected.append(t)
+        position = np.array(w) - 0.01 * (np.array(w) - position) / d
+    assert np.allclose([jp.t for jp in traj.jumps], expected, atol=1e-8)
+    assert set(np.unique(traj.state("i"))) == {0.0, 1.0, 2.0}
+    assert np.all(traj.output("distance")[traj.mode == "go"] >= 0.01 - 1e-9)
+
+
+def test_out_of_range_index_is_a_simulation_error():
+    model = waypoint_model()
+    with pytest.raises(SimulationError, match="not finite"):
+        hybrid.simulate(model, 1.0, x0={"i": 7})
+
+
+def test_transition_family_written_once():
+    thresholds = [0.5, 1.25, 2.0, 3.5]
+    model = Automaton(name="family", states=["x"], discrete=["k"], params={"c": thresholds},
+                      modes=[Mode("m", {"x": "1"})],
+                      transitions=[Transition("m", "m", "x >= c[j] and k == j", {"k": "j + 1"},
+                                              label="pass", foreach={"j": "c"})],
+                      initial={"mode": "m", "state": {"x": 0.0, "k": 0}})
+    traj = hybrid.simulate(model, 5.0, rtol=1e-10)
+    assert [jp.label for jp in traj.jumps] == [f"pass[{j}]" for j in range(4)]
+    assert np.allclose([jp.t for jp in traj.jumps], thresholds, atol=1e-9)
+    assert traj.final_state["k"] == 4
+
+
+def test_discrete_reset_must_be_integer():
+    model = Automaton(name="frac", states=["x"], discrete=["k"], params={},
+                      modes=[Mode("m", {"x": "1"})],
+                      transitions=[Transition("m", "m", "x >= 1", {"k": "0.5", "x": "0"}, label="half")],
+                      initial={"mode": "m", "state": {"x": 0.0, "k": 0}})
+    with pytest.raises(SimulationError, match="non-integer"):
+        hybrid.simulate(model, 2.0)
+
+
+def test_purely_discrete_clock_free_automaton():
+    model = Automaton(name="timer", states=[], discrete=["n"], params={},
+                      modes=[Mode("m", {})],
+                      transitions=[Transition("m", "m", "t >= n + 1", {"n": "n + 1"}, label="tick")],
+                      initial={"mode": "m", "state": {"n": 0}})
+    traj = hybrid.simulate(model, 3.5)
+    assert np.allclose([jp.t for jp in traj.jumps], [1.0, 2.0, 3.0], atol=1e-9)
+
+
+def test_chattering_is_reported_as_zeno():
+    # A relay whose flow pushes back into the switching surface from both sides.
+    model = Automaton(name="relay", states=["x"], params={},
+                      modes=[Mode("up", {"x": "-1"}), Mode("down", {"x": "1"})],
+                      transitions=[Transition("up", "down", "x <= 0"), Transition("down", "up", "x >= 0")],
+                      initial={"mode": "up", "state": {"x": 1.0}})
+    traj = hybrid.simulate(model, 5.0)
+    assert traj.termination == "zeno"
+    assert traj.zeno_time == pytest.approx(1.0, abs=1e-6)
+
+
+def test_bad_options_are_model_errors():
+    with pytest.raises(ModelError, match="unknown method"):
+        hybrid.simulate(exp_decay(), 1.0, method="Euler")
+    with pytest.raises(ModelError, match="t_span"):
+        hybrid.simulate(exp_decay(), (2.0, 1.0))
+    with pytest.raises(ModelError, match="unknown state"):
+        hybrid.simulate(exp_decay(), 1.0, x0={"y": 1.0})
+    with pytest.raises(ModelError, match="ties"):
+        hybrid.simulate(exp_decay(), 1.0, ties="random")
+    with pytest.raises(ModelError, match="expected a hybrid.Automaton"):
+        hybrid.simulate("ball.toml", 1.0)
+
+
+def test_save_load_npz(tmp_path):
+    traj = hybrid.simulate(sampled_data.build(), 1.0)
+    traj.save(tmp_path / "t.npz", outputs=["error"])
+    back = hybrid.HybridTrajectory.load(tmp_path / "t.npz")
+    assert np.array_equal(back.t, traj.t) and np.array_equal(back.x, traj.x)
+    assert list(back.mode) == list(traj.mode) and np.array_equal(back.j, traj.j)
+    assert back.jumps == traj.jumps and back.termination == traj.termination
+    assert np.array_equal(back.output("error"), traj.output("error"))
+    assert back.at(0.55)["tau"] == pytest.approx(0.05, abs=1e-6)
+
+
+def test_plot_and_repr(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    traj = hybrid.simulate(bouncing_ball.build(), 2.0)
+    ax = traj.plot()
+    ax.figure.savefig(tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 1000
+    assert "bouncing_ball" in repr(traj) and "| t |" in traj._repr_markdown_()
+
+
+def test_at_chooses_the_jump_count():
+    traj = hybrid.simulate(bouncing_ball.build(), 1.0, rtol=1e-10)
+    t1 = traj.jumps[0].t
+    assert traj.at(t1, j=0)["v"] < 0 < traj.at(t1, j=1)["v"]
