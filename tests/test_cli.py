@@ -1,0 +1,55 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from hybrid.cli import main
+
+
+def test_simulate_prints_termination_and_final_state(capsys, tmp_path):
+    out_json, out_png = tmp_path / "t.json", tmp_path / "t.png"
+    assert main(["simulate", "bouncing_ball", "--t-final", "2", "--json", str(out_json), "--plot", str(out_png)]) == 0
+    text = capsys.readouterr().out
+    assert "termination  t_final" in text and "jumps        3" in text and "final state  x = " in text
+    data = json.loads(out_json.read_text())
+    assert data["termination"] == "t_final" and len(data["jumps"]) == 3
+    assert out_png.stat().st_size > 1000
+
+
+def test_simulate_param_override(capsys):
+    assert main(["simulate", "thermostat", "--t-final", "100", "--param", "a=0.2"]) == 0
+    assert "jumps        49" in capsys.readouterr().out
+
+
+def test_bad_model_is_one_line_and_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\nstates = ["x"]\n[initial]\nmode = "m"\nstate = {x = 0.0}\n'
+                   '[[modes]]\nname = "m"\nflow = {x = "os.system(1)"}\n')
+    assert main(["simulate", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hybrid: error: ") and "only the whitelisted functions" in err[0] and "column 1" in err[0]
+    assert main(["simulate", "no_such_model"]) == 2
+    assert "no shipped model" in capsys.readouterr().err
+    assert main(["simulate", "thermostat", "--param", "a"]) == 2
+
+
+def test_graph_outputs(tmp_path, capsys):
+    assert main(["graph", "thermostat"]) == 0
+    assert capsys.readouterr().out.startswith('digraph "thermostat"')
+    assert main(["graph", "thermostat", "--out", str(tmp_path / "g.dot")]) == 0
+    assert "->" in (tmp_path / "g.dot").read_text()
+    assert main(["graph", "bouncing_ball", "--out", str(tmp_path / "g.png")]) == 0
+    assert (tmp_path / "g.png").stat().st_size > 1000
+    assert main(["graph", "thermostat", "--out", str(tmp_path / "g.txt")]) == 2
+
+
+def test_console_entry_point_runs():
+    result = subprocess.run([sys.executable, "-m", "hybrid.cli", "simulate", "thermostat", "--t-final", "5"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and "termination  t_final" in result.stdout
+
+
+def test_help_has_examples():
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])

@@ -1,0 +1,72 @@
+"""Random automata (affine flows, guards, resets, priorities) and random states:
+``simulate`` returns or raises only the library's own errors, every post-jump
+state is the taken reset of its pre-jump state, and time never goes back."""
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+import hybrid
+from hybrid import Automaton, Mode, ModelError, SimulationError, Transition
+
+STATES = ("x", "y")
+coef = st.integers(-3, 3).map(float)
+
+
+@st.composite
+def affine(draw):
+    c = [draw(coef) for _ in range(3)]
+    return c, f"{c[0]}*x + {c[1]}*y + {c[2]}"
+
+
+@st.composite
+def automata(draw):
+    n_modes = draw(st.integers(1, 3))
+    modes, flows = [], {}
+    for m in range(n_modes):
+        flow = {s: draw(affine()) for s in STATES}
+        flows[f"m{m}"] = flow
+        modes.append(Mode(f"m{m}", {s: text for s, (_, text) in flow.items()}))
+    transitions, resets = [], []
+    for k in range(draw(st.integers(0, 4))):
+        source, target = f"m{draw(st.integers(0, n_modes - 1))}", f"m{draw(st.integers(0, n_modes - 1))}"
+        (a, b, c), _ = draw(affine())
+        op = draw(st.sampled_from(["<=", ">=", "<", ">"]))
+        guard = f"{a}*x + {b}*y {op} {c}"
+        reset_coeffs = {s: draw(affine()) for s in draw(st.sets(st.sampled_from(STATES)))}
+        resets.append({s: co for s, (co, _) in reset_coeffs.items()})
+        transitions.append(Transition(source, target, guard, {s: text for s, (_, text) in reset_coeffs.items()},
+                                      priority=draw(st.integers(0, 2)), label=f"t{k}"))
+    x0 = {s: draw(st.floats(-2, 2, allow_nan=False)) for s in STATES}
+    model = Automaton(name="random", states=list(STATES), params={}, modes=modes, transitions=transitions,
+                      initial={"mode": "m0", "state": x0})
+    return model, resets
+
+
+@given(automata(), st.sampled_from(["LSODA", "RK45"]), st.sampled_from(["error", "declaration"]))
+def test_random_automata_behave(case, method, ties):
+    model, resets = case
+    try:
+        traj = hybrid.simulate(model, 2.0, method=method, ties=ties, max_jumps=200)
+    except SimulationError as exc:
+        traj = exc.trajectory
+        assert traj is not None and str(exc)
+    except ModelError:
+        raise AssertionError("a valid automaton must not raise ModelError at simulation")
+    assert traj.termination in hybrid.simulate.__globals__["TERMINATIONS"] + ("error",)
+    assert np.all(np.diff(traj.t) >= 0), "samples go back in time"
+    assert np.all(np.diff(traj.j) >= 0) and np.all(np.diff(traj.j) <= 1)
+    labels = {f"t{k}": k for k in range(len(resets))}
+    for jump in traj.jumps:
+        coeffs = resets[labels[jump.label]]
+        for s in STATES:
+            if s in coeffs:
+                a, b, c = coeffs[s]
+                expected = a * jump.pre["x"] + b * jump.pre["y"] + c
+            else:
+                expected = jump.pre[s]
+            assert abs(jump.post[s] - expected) <= 1e-12 * (1 + abs(expected))
+    # Each jump's pre and post states appear as consecutive samples at the jump time.
+    for jump in traj.jumps:
+        k = int(np.nonzero((traj.j == jump.j + 1))[0][0])
+        assert traj.t[k] == jump.t and traj.t[k - 1] == jump.t and traj.j[k - 1] == jump.j
