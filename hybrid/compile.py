@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
+from . import crossing
 from .errors import ModelError
 from .expr import BoolExpr, Relation, Scope, parse_condition, parse_number, relations
 
@@ -168,14 +169,61 @@ class Compiled:
         z = analysis.z
         self.flow: dict[str, ca.Function] = {}
         self.relations: dict[str, ca.Function] = {}
+        self.relation_rates: dict[str, ca.Function] = {}
+        self.step_check: dict[str, ca.Function] = {}
+        # Relation k -> a relation whose g is -g_k (e.g. invariant x <= c and guard x >= c),
+        # whose crossings are therefore the same and are located once.
+        self.negated: dict[str, dict[int, int]] = {}
+        self._scans: dict[tuple[str, int], ca.Function] = {}
         self.outputs: dict[str, ca.Function] = {}
         for name, info in analysis.modes.items():
             self.flow[name] = ca.Function(f"flow_{info.number}", [z], [ca.cse(info.flow)])
             rel = ca.vertcat(*[r.g for r in info.relations]) if info.relations else ca.SX(0, 1)
             self.relations[name] = ca.Function(f"relations_{info.number}", [z], [ca.cse(rel)])
+            # Relation values and their time derivatives along the flow (a Jacobian-vector
+            # product): the rates tell which relations may cross within a step.
+            n_c = analysis.n_continuous
+            moving = ca.vertcat(z[0], z[1:1 + n_c])
+            rate = ca.jtimes(rel, moving, ca.vertcat(ca.SX(1.0), info.flow)) if info.relations else ca.SX(0, 1)
+            self.relation_rates[name] = ca.Function(f"relation_rates_{info.number}", [z], [ca.cse(ca.vertcat(rel, rate))])
+            self.step_check[name] = crossing.step_check(self.relation_rates[name], self.kinds(name), z.shape[0])
+            self.negated[name] = _negated_pairs(info.relations, z)
             out = ca.vertcat(*info.outputs.values()) if info.outputs else ca.SX(0, 1)
             self.outputs[name] = ca.Function(f"outputs_{info.number}", [z], [ca.cse(out)])
         self.reset = [ca.Function(f"reset_{tr.number}", [z], [ca.cse(tr.reset)]) for tr in analysis.transitions]
+
+
+    def kinds(self, mode: str) -> list[str]:
+        return [r.kind for r in self.analysis.modes[mode].relations]
+
+    def step_scan(self, mode: str, points: int) -> ca.Function:
+        """The in-step scan of a mode's relations on ``points`` points (built on first use)."""
+        key = (mode, points)
+        if key not in self._scans:
+            self._scans[key] = crossing.step_scan(self.relation_rates[mode], self.kinds(mode),
+                                                  self.analysis.z.shape[0], points)
+        return self._scans[key]
+
+
+def _negated_pairs(relations: list[Relation], z: ca.SX) -> dict[int, int]:
+    if len(relations) < 2:
+        return {}
+    # Candidates by value at two random points, confirmed symbolically.
+    g = ca.vertcat(*[r.g for r in relations])
+    values = ca.Function("fingerprint", [z], [g])
+    rng = np.random.default_rng(0)
+    prints = np.hstack([np.asarray(values(rng.uniform(0.3, 1.7, z.shape[0]))) for _ in range(2)])
+    by_print: dict[tuple, int] = {}
+    for k, row in enumerate(prints):
+        if np.all(np.isfinite(row)):
+            by_print.setdefault(tuple(np.round(row, 9)), k)
+    pairs: dict[int, int] = {}
+    for k, row in enumerate(prints):
+        other = by_print.get(tuple(np.round(-row, 9)) if np.all(np.isfinite(row)) else None)
+        if other is not None and other != k and ca.is_equal(ca.simplify(relations[k].g + relations[other].g), ca.SX(0)):
+            pairs[k] = other
+            pairs[other] = k
+    return pairs
 
 
 def compiled(automaton: "Automaton") -> Compiled:
@@ -186,13 +234,25 @@ def compiled(automaton: "Automaton") -> Compiled:
 
 
 class Evaluator:
-    """Fast evaluation of compiled functions on one shared input buffer ``z``."""
+    """Fast evaluation of a compiled function on fixed numpy buffers.
 
-    def __init__(self, function: ca.Function, z: np.ndarray) -> None:
-        self.out = np.zeros(function.nnz_out(0))
+    ``inputs`` are the arrays the function reads (one per CasADi input, kept
+    by reference: fill them, then call).  ``out`` is the first result,
+    ``results`` all of them; a matrix result of shape (rows, cols) lands in
+    a numpy array of shape (cols, rows), CasADi being column-major.
+    """
+
+    def __init__(self, function: ca.Function, *inputs: np.ndarray) -> None:
+        self.results = []
+        for k in range(function.n_out()):
+            rows, cols = function.size_out(k)
+            self.results.append(np.zeros((cols, rows)) if cols > 1 else np.zeros(rows))
+        self.out = self.results[0]
         self._buffer, self._eval = function.buffer()
-        self._buffer.set_arg(0, memoryview(z))
-        self._buffer.set_res(0, memoryview(self.out))
+        for k, array in enumerate(inputs):
+            self._buffer.set_arg(k, memoryview(array))
+        for k, array in enumerate(self.results):
+            self._buffer.set_res(k, memoryview(array))
 
     def __call__(self) -> np.ndarray:
         self._eval()

@@ -33,10 +33,24 @@ TERMINATIONS = ("t_final", "terminal", "zeno", "blocked", "max_jumps")
 class _ModeRuntime:
     """A mode's compiled functions bound to the shared input buffer."""
 
-    def __init__(self, info: ModeInfo, comp, z: np.ndarray, tol: float) -> None:
+    def __init__(self, info: ModeInfo, comp, z: np.ndarray, tol: float, samples: int) -> None:
         self.info = info
         self.flow = Evaluator(comp.flow[info.name], z)
         self.relations = Evaluator(comp.relations[info.name], z)
+        self.rates = Evaluator(comp.relation_rates[info.name], z)
+        self.m = len(info.relations)
+        self.samples = samples
+        if self.m:
+            # prev = [t_a, tol, g_a, r_a]: the step start, kept from the step before.
+            self.prev = np.zeros(2 + 2 * self.m)
+            self.prev[1] = tol
+            self.check = Evaluator(comp.step_check[info.name], z, self.prev)
+            # The step's ends and interior samples, scanned in one call.
+            self.points = samples + 2
+            self.fractions = np.linspace(0.0, 1.0, self.points)
+            self.Z = np.zeros((self.points, len(z)))
+            self.tol_in = np.array([tol])
+            self.scan = Evaluator(comp.step_scan(info.name, self.points), self.Z, self.tol_in)
         self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
         kinds = np.array([r.kind for r in info.relations])
         self.le = kinds == "le"
@@ -44,8 +58,10 @@ class _ModeRuntime:
         self.eq = kinds == "eq"
         self.ne = kinds == "ne"
         self.ordered = self.le | self.lt
-        # Where each relation's truth flips: g = threshold (signed by side for eq/ne).
-        self.threshold = np.where(self.le, tol, np.where(self.lt, -tol, tol))
+        self.all_le = bool(self.le.all())
+        self.has_eq = bool((self.eq | self.ne).any())
+        # Where each relation's truth flips: g = threshold (for eq/ne: the band around 0).
+        self.threshold = np.where(self.le, tol, np.where(self.lt, -tol, 0.0))
         self.tol = tol
         index = {id(r): k for k, r in enumerate(info.relations)}
         # Relations are shared by text, so a guard's atoms map to the mode's list by (kind, g).
@@ -56,14 +72,25 @@ class _ModeRuntime:
                 index[id(rel)] = by_key[(rel.kind, str(rel.g))]
         self.invariant = truth_function(info.invariant, index) if info.invariant is not None else None
         self.guards = [(tr, truth_function(tr.guard, index)) for tr in info.transitions]
+        self.negated = comp.negated[info.name]
 
     def truth(self, g: np.ndarray) -> np.ndarray:
+        """Truth of each relation (last axis) under the tolerance."""
+        if self.all_le:
+            return g <= self.tol
         out = np.empty(g.shape, dtype=bool)
-        out[self.le] = g[self.le] <= self.tol
-        out[self.lt] = g[self.lt] < -self.tol
-        out[self.eq] = np.abs(g[self.eq]) <= self.tol
-        out[self.ne] = np.abs(g[self.ne]) > self.tol
+        out[..., self.le] = g[..., self.le] <= self.tol
+        out[..., self.lt] = g[..., self.lt] < -self.tol
+        out[..., self.eq] = np.abs(g[..., self.eq]) <= self.tol
+        out[..., self.ne] = np.abs(g[..., self.ne]) > self.tol
         return out
+
+    def changes(self, g_a: np.ndarray, g_b: np.ndarray, truth_a: np.ndarray, truth_b: np.ndarray) -> np.ndarray:
+        """Relations whose truth flips between two points (or, for eq/ne, whose sign does)."""
+        changed = truth_a != truth_b
+        if self.has_eq:
+            changed |= (np.sign(g_a) != np.sign(g_b)) & ~self.ordered
+        return changed
 
 
 class _Recorder:
@@ -100,6 +127,7 @@ def simulate(
     first_step: float | None = None,
     max_jumps: int = 10_000,
     t_eval: Sequence[float] | None = None,
+    dense_output: bool = False,
     event_tol: float = 1e-9,
     event_samples: int = 4,
     ties: str = "error",
@@ -130,13 +158,15 @@ def simulate(
     ('t_final', 2)
     """
     runner = _Run(automaton, t_span, x0, mode, params, method, rtol, atol, max_step, first_step,
-                  max_jumps, t_eval, event_tol, event_samples, ties, zeno_dwell, zeno_window, zeno_horizon)
+                  max_jumps, t_eval, dense_output, event_tol, event_samples, ties, zeno_dwell, zeno_window,
+                  zeno_horizon)
     return runner.run()
 
 
 class _Run:
     def __init__(self, automaton, t_span, x0, mode, params, method, rtol, atol, max_step, first_step,
-                 max_jumps, t_eval, event_tol, event_samples, ties, zeno_dwell, zeno_window, zeno_horizon) -> None:
+                 max_jumps, t_eval, dense_output, event_tol, event_samples, ties, zeno_dwell, zeno_window,
+                 zeno_horizon) -> None:
         if not isinstance(automaton, Automaton):
             raise ModelError(f"simulate: expected a hybrid.Automaton, got {type(automaton).__name__}")
         self.automaton = automaton
@@ -161,6 +191,7 @@ class _Run:
         if first_step is not None:
             self.options["first_step"] = first_step
         self.max_jumps = int(max_jumps)
+        self.dense_output = bool(dense_output)
         self.event_tol = float(event_tol)
         self.event_samples = max(0, int(event_samples))
         self.zeno_dwell = float(zeno_dwell)
@@ -176,7 +207,7 @@ class _Run:
         self.nc, self.nd = analysis.n_continuous, analysis.n_discrete
         self.z = np.zeros(analysis.z.shape[0])
         self.z[1 + self.nc + self.nd:] = parameter_vector(automaton, analysis, dict(params or {}))
-        self.runtime = {name: _ModeRuntime(info, comp, self.z, self.event_tol)
+        self.runtime = {name: _ModeRuntime(info, comp, self.z, self.event_tol, self.event_samples)
                         for name, info in analysis.modes.items()}
         names = automaton.all_states
         state = dict(automaton.initial["state"])
@@ -339,6 +370,13 @@ class _Run:
                                   f"accumulation estimated at t = {estimate:.10g}")
         return None
 
+    @staticmethod
+    def quiet(rt: _ModeRuntime, truth: np.ndarray, disarmed: int | None) -> bool:
+        """No armed guard holds and the invariant holds."""
+        if rt.invariant is not None and not rt.invariant(truth):
+            return False
+        return not any(holds(truth) for tr, holds in rt.guards if tr.number != disarmed)
+
     def guard_holds(self, rt: _ModeRuntime, number: int, truth: np.ndarray) -> bool:
         for tr, holds in rt.guards:
             if tr.number == number:
@@ -389,10 +427,13 @@ class _Run:
             solver = self.method(rhs_used, t, y0, self.tf, **self.options)
         except ValueError as exc:
             raise ModelError(f"simulate: the solver rejected its options: {exc}") from None
-        g_prev = self.relation_values(rt, t, y0[:nc])
-        truth_prev = rt.truth(g_prev)
-        t_prev = t
-        samples = self.event_samples
+        m = rt.m
+        if m:
+            self.load(t, x)
+            rt.prev[0] = t
+            rt.prev[2:] = rt.rates()
+        t_prev, y_prev = t, y0[:nc].copy()
+        keep_dense = self.dense_output
         while True:
             message = solver.step()
             if solver.status == "failed":
@@ -403,48 +444,95 @@ class _Run:
                         else f"the ODE solver failed in mode '{self.mode}': {message}")
                 raise self.fail(what, solver.t, np.concatenate([y_bad[:nc], discrete]))
             t_new = solver.t
-            y_new = solver.y
-            if not np.all(np.isfinite(y_new)):
-                raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new,
-                                np.concatenate([y_new[:nc], discrete]))
-            dense = solver.dense_output()
-            if samples and t_new > t_prev:
-                ts = np.linspace(t_prev, t_new, samples + 2)[1:]
-                ys = np.asarray(dense(ts[:-1])).reshape(len(y0), -1)
-                points = [(ts[k], ys[:nc, k]) for k in range(samples)] + [(t_new, y_new[:nc])]
-            else:
-                points = [(t_new, y_new[:nc])]
-            left_t = t_prev
-            for ts_k, ys_k in points:
-                g_k = self.relation_values(rt, ts_k, ys_k)
-                self.check_finite(g_k, f"a guard or invariant of mode '{self.mode}'", ts_k,
-                                  np.concatenate([ys_k, discrete]))
-                truth_k = rt.truth(g_k)
-                changed = (truth_k != truth_prev) | ((np.sign(g_k) != np.sign(g_prev)) & ~rt.ordered)
-                if changed.any():
-                    event = self.locate(rt, dense, left_t, ts_k, g_prev, g_k, changed, discrete, disarmed)
+            y_new = solver.y[:nc] if nc else solver.y[:0]
+            if not math.isfinite(y_new.sum()):
+                raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
+            dense = None
+            if m:
+                z[0] = t_new
+                z[1:1 + nc] = y_new
+                rt.check()
+                current, status = rt.check.results
+                if not math.isfinite(current.sum()):
+                    raise self.fail(f"a guard or invariant of mode '{self.mode}' is not finite", t_new,
+                                    np.concatenate([y_new, discrete]))
+                if status[0]:
+                    dense = solver.dense_output()
+                    event = self.scan_step(rt, dense, t_prev, y_prev, t_new, y_new, discrete, disarmed)
                     if event is not None:
                         t_event, y_event, disarmed, stop, enabled = event
-                        x_event = np.concatenate([y_event, discrete])
-                        self.finish_segment(segment, dense, t_event)
-                        self.rec.add(t_event, j, self.mode, x_event)
-                        return t_event, x_event, disarmed, stop, enabled
-                    if disarmed is not None and not self.guard_holds(rt, disarmed, truth_k):
-                        disarmed = None
-                g_prev, truth_prev, left_t = g_k, truth_k, ts_k
+                        if stop is not None:
+                            x_event = np.concatenate([y_event, discrete])
+                            self.finish_segment(segment, dense, t_event)
+                            self.rec.add(t_event, j, self.mode, x_event)
+                            return t_event, x_event, disarmed, stop, enabled
+                rt.prev[0] = t_new
+                rt.prev[2:] = current
+                if disarmed is not None and not self.guard_holds(rt, disarmed, rt.truth(current[:m])):
+                    disarmed = None
+            if keep_dense or self.t_eval is not None:
+                dense = dense or solver.dense_output()
             self.finish_segment(segment, dense, t_new)
-            self.record_flow(segment, t_prev, t_new, dense, y_new, j, discrete)
-            t_prev = t_new
+            self.record_flow(t_prev, t_new, dense, y_new, j, discrete)
+            t_prev, y_prev = t_new, y_new.copy()
             if solver.status == "finished" or t_new >= self.tf:
-                x_end = np.concatenate([y_new[:nc], discrete])
+                x_end = np.concatenate([y_new, discrete])
                 return t_new, x_end, disarmed, "t_final", None
 
+    def scan_step(self, rt: _ModeRuntime, dense, t_a: float, y_a: np.ndarray, t_b: float, y_b: np.ndarray,
+                  discrete: np.ndarray, disarmed: int | None):
+        """Look inside a step that step_check flagged: its ends and interior
+        samples of the dense output, with the truth-change and cubic Hermite
+        tests of hybrid.crossing between neighbouring points.  Returns what
+        locate() found, (.., None, ..) with an updated disarm when nothing
+        fires."""
+        nc, m = self.nc, rt.m
+        Z = rt.Z
+        Z[:] = self.z
+        ts = t_a + (t_b - t_a) * rt.fractions
+        Z[:, 0] = ts
+        Z[0, 1:1 + nc] = y_a
+        Z[-1, 1:1 + nc] = y_b
+        if rt.samples:
+            Z[1:-1, 1:1 + nc] = np.asarray(dense(ts[1:-1])).reshape(-1, rt.samples)[:nc].T
+        rt.scan()
+        GR, changed, hidden = (a.reshape(n, -1) for a, n in zip(rt.scan.results, (rt.points, rt.points - 1, rt.points - 1)))
+        if not np.isfinite(GR).all():
+            k = int(np.nonzero(~np.isfinite(GR).all(axis=1))[0][0])
+            raise self.fail(f"a guard or invariant of mode '{self.mode}' is not finite", ts[k],
+                            np.concatenate([Z[k, 1:1 + nc], discrete]))
+        G = GR[:, :m]
+        changed = changed.astype(bool)
+        first_hidden = hidden.min(axis=1)
+        for k in np.flatnonzero(changed.any(axis=1) | (first_hidden < 1.0)):
+            left_t, right_t = ts[k], ts[k + 1]
+            g_left, g_right = G[k], G[k + 1]
+            flips = changed[k]
+            if not flips.any():
+                t_star = left_t + first_hidden[k] * (right_t - left_t)
+                g_star = self.relation_values(rt, t_star, np.asarray(dense(t_star)).reshape(-1)[:nc])
+                flips = rt.changes(g_left, g_star, rt.truth(g_left), rt.truth(g_star)) & (hidden[k] < 1.0)
+                if flips.any():
+                    right_t, g_right = t_star, g_star
+            if flips.sum() == 1 and rt.ordered[flips].all() and self.quiet(rt, rt.truth(g_right), disarmed):
+                # One inequality flipped and nothing holds after it: nothing could fire in
+                # between, so there is no need to locate the flip.
+                flips = flips & False
+            if flips.any():
+                event = self.locate(rt, dense, left_t, right_t, g_left, g_right, flips, discrete, disarmed)
+                if event is not None:
+                    return event
+            if disarmed is not None and not self.guard_holds(rt, disarmed, rt.truth(G[k + 1])):
+                disarmed = None
+        return None, None, disarmed, None, None
+
     def finish_segment(self, segment: Segment, dense, t_end: float) -> None:
-        segment.interpolants.append(dense)
-        segment.times.append(t_end)
+        if self.dense_output and dense is not None:
+            segment.interpolants.append(dense)
+            segment.times.append(t_end)
         segment.t_end = t_end
 
-    def record_flow(self, segment, t_prev, t_new, dense, y_new, j, discrete) -> None:
+    def record_flow(self, t_prev, t_new, dense, y_new, j, discrete) -> None:
         if self.t_eval is None:
             self.rec.add(t_new, j, self.mode, np.concatenate([y_new[:self.nc], discrete]))
             return
@@ -464,7 +552,13 @@ class _Run:
             return np.asarray(dense(time)).reshape(-1)[:nc]
 
         crossings: list[tuple[float, int]] = []
+        shared = rt.negated
+        found: dict[int, float] = {}
         for k in np.nonzero(changed)[0]:
+            partner = shared.get(int(k))
+            if partner in found and rt.ordered[k]:
+                crossings.append((found[partner], k))
+                continue
             # The boundary proper is g = 0 where it lies in the bracket.  Otherwise the truth
             # flipped inside the tolerance band: locate its middle, so that the located state
             # is within tolerance by a margin and stays so after rounding (never on the band's edge).
@@ -491,6 +585,8 @@ class _Run:
                 continue
             root = optimize.brentq(f, t_a, t_b, xtol=4 * np.finfo(float).eps * max(1.0, abs(t_b)), rtol=4 * np.finfo(float).eps)
             crossings.append((root, k))
+            if level == 0.0:
+                found[int(k)] = root
         crossings.sort()
         handled = 0
         while handled < len(crossings):

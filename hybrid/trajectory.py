@@ -101,27 +101,33 @@ class HybridTrajectory:
         return self._outputs[name]
 
     def at(self, t: float, j: int | None = None) -> dict[str, float]:
-        """The state at time ``t`` (and jump count ``j``; default the last j at t),
-        from the solver's dense output; linear between samples for a loaded file."""
-        candidates = [s for s in self._segments if s.t_start - 1e-12 <= t <= s.t_end + 1e-12 and (j is None or s.j == j)]
-        if self._segments:
-            if not candidates:
-                raise ValueError(f"t = {t} (j = {j}) is not in the hybrid time domain of this trajectory")
-            seg = candidates[-1]
-            nc = len(self.state_names) - len(seg.discrete)
-            if seg.interpolants:
+        """The state at time ``t`` and jump count ``j`` (default: the last j at
+        ``t``), from the solver's dense output, so it needs
+        ``simulate(..., dense_output=True)``; at a sample it is exact anyway."""
+        t = float(t)
+        inside = [s for s in self._segments if s.interpolants and s.t_start <= t <= s.t_end and (j is None or s.j == j)]
+        if inside:
+            seg = inside[-1]
+            if j is None or not self._at_sample(t, j):
+                nc = len(self.state_names) - len(seg.discrete)
                 k = int(np.clip(np.searchsorted(seg.times, t, side="right") - 1, 0, len(seg.interpolants) - 1))
                 cont = np.asarray(seg.interpolants[k](t), dtype=float).reshape(-1)[:nc]
-            else:
-                cont = seg.start[:nc]
-            return dict(zip(self.state_names, map(float, np.concatenate([cont, seg.discrete]))))
-        mask = np.ones(len(self.t), bool) if j is None else self.j == j
-        if j is None:
-            mask &= self.j == self.j[np.searchsorted(self.t, t, side="right") - 1] if len(self.t) else mask
-        ts, xs = self.t[mask], self.x[mask]
-        if not len(ts) or t < ts[0] - 1e-12 or t > ts[-1] + 1e-12:
-            raise ValueError(f"t = {t} (j = {j}) is not in the hybrid time domain of this trajectory")
-        return {n: float(np.interp(t, ts, xs[:, k])) for k, n in enumerate(self.state_names)}
+                later = self._at_sample(t, None)
+                if j is None and later is not None and self.j[later] > seg.j:
+                    return dict(zip(self.state_names, map(float, self.x[later])))
+                return dict(zip(self.state_names, map(float, np.concatenate([cont, seg.discrete]))))
+        k = self._at_sample(t, j)
+        if k is not None:
+            return dict(zip(self.state_names, map(float, self.x[k])))
+        if self.t.size and self.t[0] <= t <= self.t[-1] and not any(s.interpolants for s in self._segments):
+            raise ValueError(f"t = {t} falls between samples and this trajectory has no dense output "
+                             "(simulate(..., dense_output=True) keeps it)")
+        raise ValueError(f"t = {t} (j = {j}) is not in the hybrid time domain of this trajectory")
+
+    def _at_sample(self, t: float, j: int | None) -> int | None:
+        """Index of the last sample exactly at t (with jump count j)."""
+        hits = np.nonzero((self.t == t) & ((self.j == j) if j is not None else True))[0]
+        return int(hits[-1]) if hits.size else None
 
     # ------------------------------------------------------------- files
     def save(self, path: str | Path, outputs: list[str] | None = None) -> None:

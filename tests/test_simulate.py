@@ -91,7 +91,7 @@ def exp_decay(k=1.0):
 
 
 def test_flow_matches_exponential_and_dense_output():
-    traj = hybrid.simulate(exp_decay(0.5), 4.0, rtol=1e-11, atol=1e-13)
+    traj = hybrid.simulate(exp_decay(0.5), 4.0, rtol=1e-11, atol=1e-13, dense_output=True)
     assert traj.termination == "t_final" and traj.t[-1] == 4.0
     assert np.allclose(traj.state("x"), np.exp(-0.5 * traj.t), rtol=1e-9)
     for t in (0.3, 1.7, 3.99):
@@ -330,7 +330,9 @@ def test_save_load_npz(tmp_path):
     assert list(back.mode) == list(traj.mode) and np.array_equal(back.j, traj.j)
     assert back.jumps == traj.jumps and back.termination == traj.termination
     assert np.array_equal(back.output("error"), traj.output("error"))
-    assert back.at(0.55)["tau"] == pytest.approx(0.05, abs=1e-6)
+    assert back.at(traj.t[5])["x"] == traj.x[5, 0]
+    with pytest.raises(ValueError, match="dense_output=True"):
+        back.at(0.5 * (traj.t[5] + traj.t[6]))
 
 
 def test_plot_and_repr(tmp_path):
@@ -345,6 +347,9 @@ def test_plot_and_repr(tmp_path):
 
 
 def test_at_chooses_the_jump_count():
-    traj = hybrid.simulate(bouncing_ball.build(), 1.0, rtol=1e-10)
+    traj = hybrid.simulate(bouncing_ball.build(), 1.0, rtol=1e-10, dense_output=True)
     t1 = traj.jumps[0].t
     assert traj.at(t1, j=0)["v"] < 0 < traj.at(t1, j=1)["v"]
+    assert traj.at(t1)["v"] > 0
+    g = 9.81
+    assert traj.at(0.3, j=0)["x"] == pytest.approx(1.0 - 0.5 * g * 0.09, rel=1e-9)

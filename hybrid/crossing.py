@@ -1,0 +1,112 @@
+"""Crossing detection as compiled CasADi functions, so a solver step costs
+one or two buffer calls rather than dozens of small numpy operations.
+
+For a mode with relations ``g`` (kinds le/lt/eq/ne, see :mod:`hybrid.expr`)
+and their rates ``r = dg/dt`` along the flow:
+
+* ``step_check(z, prev) -> (cur, status)``: ``cur = [g; r]`` at the step
+  end ``z``; ``prev = [t_a, tol, g_a, r_a]`` at the step start.  ``status``
+  is 1 when some relation changes truth over the step, may reach its
+  boundary inside it (its distance to the boundary is within twice the step
+  times its largest rate), or has a hidden double crossing by the cubic
+  Hermite test below; 0 otherwise, and the step needs no closer look.
+* ``step_scan(Z, tol) -> (GR, changed, hidden)`` on P points (the step's
+  ends and interior samples of its dense output): values and rates at every
+  point, and per interval and relation whether the truth changes and the
+  position s in (0, 1) of a hidden crossing (2 where there is none).
+
+The Hermite test fits, on an interval of length h, the cubic p(s) with
+p(0) = g_a, p(1) = g_b, p'(0) = h r_a, p'(1) = h r_b and flags a relation
+whose ends lie on one side of its boundary while an extremum of p lies on
+the other: two crossings between two points, invisible to a sign check.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import casadi as ca
+
+
+def _truth(g: ca.SX, kind: str, tol: ca.SX) -> ca.SX:
+    if kind == "le":
+        return g <= tol
+    if kind == "lt":
+        return g < -tol
+    if kind == "eq":
+        return ca.fabs(g) <= tol
+    return ca.fabs(g) > tol
+
+
+def _edge(kind: str, tol: ca.SX) -> ca.SX:
+    return tol if kind == "le" else (-tol if kind == "lt" else ca.SX(0.0))
+
+
+def _changed(kind: str, g_a, g_b, tol) -> ca.SX:
+    flip = _truth(g_a, kind, tol) != _truth(g_b, kind, tol)
+    if kind in ("eq", "ne"):
+        flip = ca.logic_or(flip, ca.sign(g_a) != ca.sign(g_b))
+    return flip
+
+
+def _hidden(h, d, r_a, e, r_b) -> ca.SX:
+    """s in (0, 1) of a Hermite extremum across the boundary (d, e: end values
+    minus the boundary), else 2."""
+    C = h * r_a
+    D = h * r_b
+    B = 3.0 * (e - d) - 2.0 * C - D
+    A = 2.0 * (d - e) + C + D
+    disc = B * B - 3.0 * A * C
+    root = ca.sqrt(ca.fmax(disc, 0.0))
+    cubic = ca.fabs(A) > 1e-12 * (ca.fabs(B) + ca.fabs(C) + 1e-300)
+    same_side = ca.sign(d) == ca.sign(e)
+    best = ca.SX(2.0)
+    for sign in (1.0, -1.0):
+        safe_a = ca.if_else(cubic, 3.0 * A, 1.0)
+        safe_b = ca.if_else(B == 0, 1.0, 2.0 * B)
+        s = ca.if_else(cubic, (-B + sign * root) / safe_a, ca.if_else(B == 0, 2.0, -C / safe_b))
+        p = ((A * s + B) * s + C) * s + d
+        across = ca.logic_and(ca.logic_and(ca.logic_and(disc >= 0, s > 0), ca.logic_and(s < 1, same_side)),
+                              ca.sign(p) != ca.sign(d))
+        best = ca.if_else(ca.logic_and(across, s < best), s, best)
+    return best
+
+
+def step_check(rates: ca.Function, kinds: Sequence[str], nz: int) -> ca.Function:
+    m = len(kinds)
+    z = ca.SX.sym("z", nz)
+    prev = ca.SX.sym("prev", 2 + 2 * m)
+    t_a, tol = prev[0], prev[1]
+    g_a, r_a = prev[2:2 + m], prev[2 + m:]
+    cur = rates(z)
+    g_b, r_b = cur[:m], cur[m:]
+    h = z[0] - t_a
+    status = ca.SX(0.0)
+    for i, kind in enumerate(kinds):
+        edge = _edge(kind, tol)
+        reach = 2.0 * h * ca.fmax(ca.fabs(r_a[i]), ca.fabs(r_b[i])) + tol
+        near = ca.fmin(ca.fabs(g_a[i] - edge), ca.fabs(g_b[i] - edge)) <= reach
+        hidden = _hidden(h, g_a[i] - edge, r_a[i], g_b[i] - edge, r_b[i]) < 1.0
+        flag = ca.logic_or(ca.logic_or(_changed(kind, g_a[i], g_b[i], tol), near), hidden)
+        status = ca.logic_or(status, flag)
+    return ca.Function("step_check", [z, prev], [cur, status])
+
+
+def step_scan(rates: ca.Function, kinds: Sequence[str], nz: int, points: int) -> ca.Function:
+    m = len(kinds)
+    Z = ca.SX.sym("Z", nz, points)
+    tol = ca.SX.sym("tol")
+    columns = [rates(Z[:, k]) for k in range(points)]
+    changed, hidden = [], []
+    for k in range(points - 1):
+        a, b = columns[k], columns[k + 1]
+        h = Z[0, k + 1] - Z[0, k]
+        ch, hs = [], []
+        for i, kind in enumerate(kinds):
+            edge = _edge(kind, tol)
+            ch.append(_changed(kind, a[i], b[i], tol))
+            hs.append(_hidden(h, a[i] - edge, a[m + i], b[i] - edge, b[m + i]))
+        changed.append(ca.vertcat(*ch))
+        hidden.append(ca.vertcat(*hs))
+    return ca.Function("step_scan", [Z, tol],
+                       [ca.cse(ca.horzcat(*columns)), ca.cse(ca.horzcat(*changed)), ca.cse(ca.horzcat(*hidden))])
