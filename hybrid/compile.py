@@ -186,7 +186,8 @@ class Compiled:
             moving = ca.vertcat(z[0], z[1:1 + n_c])
             rate = ca.jtimes(rel, moving, ca.vertcat(ca.SX(1.0), info.flow)) if info.relations else ca.SX(0, 1)
             self.relation_rates[name] = ca.Function(f"relation_rates_{info.number}", [z], [ca.cse(ca.vertcat(rel, rate))])
-            self.step_check[name] = crossing.step_check(self.relation_rates[name], self.kinds(name), z.shape[0])
+            self.step_check[name] = crossing.step_check(self.relation_rates[name], info.relations, relation_index(info),
+                                                        [tr.guard for tr in info.transitions], info.invariant, z.shape[0])
             self.negated[name] = _negated_pairs(info.relations, z)
             out = ca.vertcat(*info.outputs.values()) if info.outputs else ca.SX(0, 1)
             self.outputs[name] = ca.Function(f"outputs_{info.number}", [z], [ca.cse(out)])
@@ -203,6 +204,17 @@ class Compiled:
             self._scans[key] = crossing.step_scan(self.relation_rates[mode], self.kinds(mode),
                                                   self.analysis.z.shape[0], points)
         return self._scans[key]
+
+
+def relation_index(info: ModeInfo) -> dict[int, int]:
+    """id(relation atom) -> its position among the mode's relations.  Atoms
+    of different guards with the same kind and g share one position."""
+    position = {(r.kind, str(r.g)): k for k, r in enumerate(info.relations)}
+    index: dict[int, int] = {}
+    for cond in ([info.invariant] if info.invariant is not None else []) + [tr.guard for tr in info.transitions]:
+        for rel in relations(cond):
+            index[id(rel)] = position[(rel.kind, str(rel.g))]
+    return index
 
 
 def _negated_pairs(relations: list[Relation], z: ca.SX) -> dict[int, int]:

@@ -23,9 +23,11 @@ the other: two crossings between two points, invisible to a sign check.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import casadi as ca
+
+from .expr import And, BoolExpr, IfElse, Not, Or, Relation
 
 
 def _truth(g: ca.SX, kind: str, tol: ca.SX) -> ca.SX:
@@ -72,7 +74,39 @@ def _hidden(h, d, r_a, e, r_b) -> ca.SX:
     return best
 
 
-def step_check(rates: ca.Function, kinds: Sequence[str], nz: int) -> ca.Function:
+def _possible(node: BoolExpr, index: Mapping[int, int], may_true: list, may_false: list) -> tuple[ca.SX, ca.SX]:
+    """(may hold, may fail) somewhere in the step, from the relations' own."""
+    if isinstance(node, Relation):
+        k = index[id(node)]
+        return may_true[k], may_false[k]
+    if isinstance(node, (And, Or)):
+        parts = [_possible(item, index, may_true, may_false) for item in node.items]
+        trues, falses = [p[0] for p in parts], [p[1] for p in parts]
+        if isinstance(node, Or):
+            trues, falses = falses, trues
+        all_of, any_of = trues[0], falses[0]
+        for a, b in zip(trues[1:], falses[1:]):
+            all_of, any_of = ca.logic_and(all_of, a), ca.logic_or(any_of, b)
+        return (all_of, any_of) if isinstance(node, And) else (any_of, all_of)
+    if isinstance(node, Not):
+        t, f = _possible(node.item, index, may_true, may_false)
+        return f, t
+    if isinstance(node, IfElse):
+        ct, cf = _possible(node.cond, index, may_true, may_false)
+        at, af = _possible(node.then, index, may_true, may_false)
+        bt, bf = _possible(node.other, index, may_true, may_false)
+        return (ca.logic_or(ca.logic_and(ct, at), ca.logic_and(cf, bt)),
+                ca.logic_or(ca.logic_and(ct, af), ca.logic_and(cf, bf)))
+    return ca.SX(float(node.value)), ca.SX(float(not node.value))
+
+
+def step_check(rates: ca.Function, relations: Sequence[Relation], index: Mapping[int, int],
+               guards: Sequence[BoolExpr], invariant: BoolExpr | None, nz: int) -> ca.Function:
+    """See the module docstring.  A relation that may cross matters only if it
+    can make a guard hold or the invariant fail (x <= 0 alone cannot fire the
+    guard x <= 0 and v < 0 while v stays positive), so ``status`` is 1 only
+    when some guard may hold, or the invariant may fail, within the step."""
+    kinds = [r.kind for r in relations]
     m = len(kinds)
     z = ca.SX.sym("z", nz)
     prev = ca.SX.sym("prev", 2 + 2 * m)
@@ -81,14 +115,24 @@ def step_check(rates: ca.Function, kinds: Sequence[str], nz: int) -> ca.Function
     cur = rates(z)
     g_b, r_b = cur[:m], cur[m:]
     h = z[0] - t_a
-    status = ca.SX(0.0)
+    may_true, may_false = [], []
     for i, kind in enumerate(kinds):
         edge = _edge(kind, tol)
+        d_a, d_b = g_a[i] - edge, g_b[i] - edge
         reach = 2.0 * h * ca.fmax(ca.fabs(r_a[i]), ca.fabs(r_b[i])) + tol
-        near = ca.fmin(ca.fabs(g_a[i] - edge), ca.fabs(g_b[i] - edge)) <= reach
-        hidden = _hidden(h, g_a[i] - edge, r_a[i], g_b[i] - edge, r_b[i]) < 1.0
-        flag = ca.logic_or(ca.logic_or(_changed(kind, g_a[i], g_b[i], tol), near), hidden)
-        status = ca.logic_or(status, flag)
+        # Near its boundary, unless it moves away from it at both ends of the step.
+        receding = ca.logic_and(d_a * r_a[i] > 0, d_b * r_b[i] > 0)
+        near = ca.logic_and(ca.fmin(ca.fabs(d_a), ca.fabs(d_b)) <= reach, ca.logic_not(receding))
+        hidden = _hidden(h, d_a, r_a[i], d_b, r_b[i]) < 1.0
+        moving = ca.logic_or(ca.logic_or(_changed(kind, g_a[i], g_b[i], tol), near), hidden)
+        true_a, true_b = _truth(g_a[i], kind, tol), _truth(g_b[i], kind, tol)
+        may_true.append(ca.logic_or(ca.logic_or(true_a, true_b), moving))
+        may_false.append(ca.logic_or(ca.logic_or(ca.logic_not(true_a), ca.logic_not(true_b)), moving))
+    status = ca.SX(0.0)
+    for guard in guards:
+        status = ca.logic_or(status, _possible(guard, index, may_true, may_false)[0])
+    if invariant is not None:
+        status = ca.logic_or(status, _possible(invariant, index, may_true, may_false)[1])
     return ca.Function("step_check", [z, prev], [cur, status])
 
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from scipy import integrate, optimize
 
-from .compile import Evaluator, ModeInfo, TransitionInfo, compiled, parameter_vector
+from .compile import Evaluator, ModeInfo, TransitionInfo, compiled, parameter_vector, relation_index
 from .errors import ModelError, SimulationError
 from .expr import truth_function
 from .model import Automaton
@@ -63,13 +63,7 @@ class _ModeRuntime:
         # Where each relation's truth flips: g = threshold (for eq/ne: the band around 0).
         self.threshold = np.where(self.le, tol, np.where(self.lt, -tol, 0.0))
         self.tol = tol
-        index = {id(r): k for k, r in enumerate(info.relations)}
-        # Relations are shared by text, so a guard's atoms map to the mode's list by (kind, g).
-        by_key = {(r.kind, str(r.g)): k for k, r in enumerate(info.relations)}
-        from .expr import relations as atoms
-        for cond in ([info.invariant] if info.invariant is not None else []) + [tr.guard for tr in info.transitions]:
-            for rel in atoms(cond):
-                index[id(rel)] = by_key[(rel.kind, str(rel.g))]
+        index = relation_index(info)
         self.invariant = truth_function(info.invariant, index) if info.invariant is not None else None
         self.guards = [(tr, truth_function(tr.guard, index)) for tr in info.transitions]
         self.negated = comp.negated[info.name]
