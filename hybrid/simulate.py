@@ -340,22 +340,22 @@ class _Run:
                                        f"t = {t:.10g} and no guard is enabled")
 
     def zeno_check(self, t: float, dwell: deque[float]) -> tuple[float, str] | None:
-        """(estimated accumulation time, message) if the recent jumps look Zeno."""
+        """(estimated accumulation time, message) if the recent jumps look Zeno.
+        Plain floats: this runs after every jump, on a handful of numbers."""
         if len(dwell) < self.zeno_window:
             return None
-        d = np.array(dwell)
-        if d.max() < self.zeno_dwell:
-            ratios = d[1:] / d[:-1] if np.all(d[:-1] > 0) else np.array([1.0])
-            r = ratios[-1]
+        d = list(dwell)
+        if max(d) < self.zeno_dwell:
+            r = d[-1] / d[-2] if d[-2] > 0 else 1.0
             estimate = t + d[-1] * r / (1.0 - r) if 0 < r < 1 else t
             return estimate, (f"{self.zeno_window} jumps less than {self.zeno_dwell:g} apart: Zeno behaviour or "
                               f"chattering on a guard, accumulation estimated at t = {estimate:.10g}")
-        if np.any(d <= 0):
+        if min(d) <= 0:
             return None
-        ratios = d[1:] / d[:-1]
+        ratios = [b / a for a, b in zip(d, d[1:])]
         # Dwell times shrinking by a steady ratio sum to a finite time: once what remains of the
         # series is below the horizon, the solver would soon only be resolving rounding errors.
-        if np.all((ratios > 0) & (ratios < 1)) and ratios.max() - ratios.min() < 0.05:
+        if 0 < min(ratios) and max(ratios) < 1 and max(ratios) - min(ratios) < 0.05:
             r = ratios[-1]
             remaining = d[-1] * r / (1.0 - r)
             if remaining < self.zeno_horizon * max(1.0, abs(t)):
@@ -528,7 +528,7 @@ class _Run:
 
     def record_flow(self, t_prev, t_new, dense, y_new, j, discrete) -> None:
         if self.t_eval is None:
-            self.rec.add(t_new, j, self.mode, np.concatenate([y_new[:self.nc], discrete]))
+            self.rec.add(t_new, j, self.mode, np.concatenate([y_new, discrete]) if self.nd else y_new)
             return
         inside = self.t_eval[(self.t_eval > t_prev) & (self.t_eval <= t_new)]
         for te in inside:
@@ -568,16 +568,24 @@ class _Run:
             def f(time: float, k=k, level=level) -> float:
                 return self.relation_values(rt, time, y_at(time))[k] - level
 
-            # The bracket's ends through the dense output itself, so brentq sees a sign change
-            # consistent with its own evaluations (the step-end state and the interpolant differ by rounding).
-            fa, fb = f(t_a), f(t_b)
+            fa, fb = g_a[k] - level, g_b[k] - level
             if fa == 0.0:
                 crossings.append((t_a, k))
                 continue
             if fb == 0.0 or np.sign(fa) == np.sign(fb):
                 crossings.append((t_b, k))
                 continue
-            root = optimize.brentq(f, t_a, t_b, xtol=4 * np.finfo(float).eps * max(1.0, abs(t_b)), rtol=4 * np.finfo(float).eps)
+            xtol = 4 * np.finfo(float).eps * max(1.0, abs(t_b))
+            try:
+                root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=4 * np.finfo(float).eps)
+            except ValueError:
+                # The interpolant at the bracket's ends differs from the step-end state by
+                # rounding, and here that flipped a sign: decide on the interpolant itself.
+                fa, fb = f(t_a), f(t_b)
+                if np.sign(fa) == np.sign(fb):
+                    crossings.append((t_b if abs(fb) < abs(fa) else t_a, k))
+                    continue
+                root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=4 * np.finfo(float).eps)
             crossings.append((root, k))
             if level == 0.0:
                 found[int(k)] = root
