@@ -17,7 +17,7 @@ import numpy as np
 
 from . import crossing
 from .errors import ModelError
-from .expr import BoolExpr, Relation, Scope, parse_condition, parse_number, relations
+from .expr import And, BoolExpr, IfElse, Not, Or, Relation, Scope, parse_condition, parse_number, relations
 
 if TYPE_CHECKING:
     from .model import Automaton
@@ -171,6 +171,8 @@ class Compiled:
         self.relations: dict[str, ca.Function] = {}
         self.relation_rates: dict[str, ca.Function] = {}
         self.step_check: dict[str, ca.Function] = {}
+        # truth of the relations (0/1) -> [every outgoing guard..., invariant]
+        self.conditions: dict[str, ca.Function] = {}
         # Relation k -> a relation whose g is -g_k (e.g. invariant x <= c and guard x >= c),
         # whose crossings are therefore the same and are located once.
         self.negated: dict[str, dict[int, int]] = {}
@@ -189,6 +191,7 @@ class Compiled:
             self.step_check[name] = crossing.step_check(self.relation_rates[name], info.relations, relation_index(info),
                                                         [tr.guard for tr in info.transitions], info.invariant, z.shape[0])
             self.negated[name] = _negated_pairs(info.relations, z)
+            self.conditions[name] = _conditions(info)
             out = ca.vertcat(*info.outputs.values()) if info.outputs else ca.SX(0, 1)
             self.outputs[name] = ca.Function(f"outputs_{info.number}", [z], [ca.cse(out)])
         self.reset = [ca.Function(f"reset_{tr.number}", [z], [ca.cse(tr.reset)]) for tr in analysis.transitions]
@@ -215,6 +218,34 @@ def relation_index(info: ModeInfo) -> dict[int, int]:
         for rel in relations(cond):
             index[id(rel)] = position[(rel.kind, str(rel.g))]
     return index
+
+
+def _conditions(info: ModeInfo) -> ca.Function:
+    """The mode's guards and invariant as one compiled function of the
+    relations' truth values, so that evaluating all of them is one call
+    however many transitions a family expands to."""
+    truth = ca.SX.sym("truth", len(info.relations))
+    index = relation_index(info)
+    atoms = {k: truth[k] for k in range(len(info.relations))}
+
+    def build(node: BoolExpr) -> ca.SX:
+        if isinstance(node, Relation):
+            return atoms[index[id(node)]]
+        if isinstance(node, (And, Or)):
+            combine = ca.logic_and if isinstance(node, And) else ca.logic_or
+            out = build(node.items[0])
+            for item in node.items[1:]:
+                out = combine(out, build(item))
+            return out
+        if isinstance(node, Not):
+            return ca.logic_not(build(node.item))
+        if isinstance(node, IfElse):
+            return ca.if_else(build(node.cond), build(node.then), build(node.other))
+        return ca.SX(1.0 if node.value else 0.0)
+
+    values = [build(tr.guard) for tr in info.transitions]
+    values.append(build(info.invariant) if info.invariant is not None else ca.SX(1.0))
+    return ca.Function(f"conditions_{info.number}", [truth], [ca.vertcat(*values)])
 
 
 def _negated_pairs(relations: list[Relation], z: ca.SX) -> dict[int, int]:

@@ -30,30 +30,33 @@ import casadi as ca
 from .expr import And, BoolExpr, IfElse, Not, Or, Relation
 
 
-def _truth(g: ca.SX, kind: str, tol: ca.SX) -> ca.SX:
-    if kind == "le":
-        return g <= tol
-    if kind == "lt":
-        return g < -tol
-    if kind == "eq":
-        return ca.fabs(g) <= tol
-    return ca.fabs(g) > tol
+class _Kinds:
+    """0/1 masks of the relation kinds, so that every test below is built with a
+    handful of vector operations whatever the number of relations (CasADi drops
+    the terms a zero mask multiplies)."""
 
+    def __init__(self, kinds: Sequence[str]) -> None:
+        def mask(kind: str) -> ca.DM:
+            return ca.DM([1.0 if k == kind else 0.0 for k in kinds])
 
-def _edge(kind: str, tol: ca.SX) -> ca.SX:
-    return tol if kind == "le" else (-tol if kind == "lt" else ca.SX(0.0))
+        self.le, self.lt, self.eq, self.ne = (mask(k) for k in ("le", "lt", "eq", "ne"))
+        self.band = self.eq + self.ne
 
+    def truth(self, g: ca.SX, tol: ca.SX) -> ca.SX:
+        return (self.le * (g <= tol) + self.lt * (g < -tol)
+                + self.eq * (ca.fabs(g) <= tol) + self.ne * (ca.fabs(g) > tol))
 
-def _changed(kind: str, g_a, g_b, tol) -> ca.SX:
-    flip = _truth(g_a, kind, tol) != _truth(g_b, kind, tol)
-    if kind in ("eq", "ne"):
-        flip = ca.logic_or(flip, ca.sign(g_a) != ca.sign(g_b))
-    return flip
+    def edge(self, tol: ca.SX) -> ca.SX:
+        return (self.le - self.lt) * tol
+
+    def changed(self, g_a: ca.SX, g_b: ca.SX, tol: ca.SX) -> ca.SX:
+        flip = self.truth(g_a, tol) != self.truth(g_b, tol)
+        return ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
 
 
 def _hidden(h, d, r_a, e, r_b) -> ca.SX:
-    """s in (0, 1) of a Hermite extremum across the boundary (d, e: end values
-    minus the boundary), else 2."""
+    """Elementwise: s in (0, 1) of a Hermite extremum across the boundary
+    (d, e: end values minus the boundary), else 2."""
     C = h * r_a
     D = h * r_b
     B = 3.0 * (e - d) - 2.0 * C - D
@@ -62,11 +65,12 @@ def _hidden(h, d, r_a, e, r_b) -> ca.SX:
     root = ca.sqrt(ca.fmax(disc, 0.0))
     cubic = ca.fabs(A) > 1e-12 * (ca.fabs(B) + ca.fabs(C) + 1e-300)
     same_side = ca.sign(d) == ca.sign(e)
-    best = ca.SX(2.0)
+    safe_a = ca.if_else(cubic, 3.0 * A, 1.0)
+    safe_b = ca.if_else(B == 0, 1.0, 2.0 * B)
+    linear = ca.if_else(B == 0, 2.0, -C / safe_b)
+    best = 2.0 * ca.SX.ones(d.shape)
     for sign in (1.0, -1.0):
-        safe_a = ca.if_else(cubic, 3.0 * A, 1.0)
-        safe_b = ca.if_else(B == 0, 1.0, 2.0 * B)
-        s = ca.if_else(cubic, (-B + sign * root) / safe_a, ca.if_else(B == 0, 2.0, -C / safe_b))
+        s = ca.if_else(cubic, (-B + sign * root) / safe_a, linear)
         p = ((A * s + B) * s + C) * s + d
         across = ca.logic_and(ca.logic_and(ca.logic_and(disc >= 0, s > 0), ca.logic_and(s < 1, same_side)),
                               ca.sign(p) != ca.sign(d))
@@ -106,8 +110,8 @@ def step_check(rates: ca.Function, relations: Sequence[Relation], index: Mapping
     can make a guard hold or the invariant fail (x <= 0 alone cannot fire the
     guard x <= 0 and v < 0 while v stays positive), so ``status`` is 1 only
     when some guard may hold, or the invariant may fail, within the step."""
-    kinds = [r.kind for r in relations]
-    m = len(kinds)
+    kinds = _Kinds([r.kind for r in relations])
+    m = len(relations)
     z = ca.SX.sym("z", nz)
     prev = ca.SX.sym("prev", 2 + 2 * m)
     t_a, tol = prev[0], prev[1]
@@ -115,19 +119,19 @@ def step_check(rates: ca.Function, relations: Sequence[Relation], index: Mapping
     cur = rates(z)
     g_b, r_b = cur[:m], cur[m:]
     h = z[0] - t_a
-    may_true, may_false = [], []
-    for i, kind in enumerate(kinds):
-        edge = _edge(kind, tol)
-        d_a, d_b = g_a[i] - edge, g_b[i] - edge
-        reach = 2.0 * h * ca.fmax(ca.fabs(r_a[i]), ca.fabs(r_b[i])) + tol
-        # Near its boundary, unless it moves away from it at both ends of the step.
-        receding = ca.logic_and(d_a * r_a[i] > 0, d_b * r_b[i] > 0)
-        near = ca.logic_and(ca.fmin(ca.fabs(d_a), ca.fabs(d_b)) <= reach, ca.logic_not(receding))
-        hidden = _hidden(h, d_a, r_a[i], d_b, r_b[i]) < 1.0
-        moving = ca.logic_or(ca.logic_or(_changed(kind, g_a[i], g_b[i], tol), near), hidden)
-        true_a, true_b = _truth(g_a[i], kind, tol), _truth(g_b[i], kind, tol)
-        may_true.append(ca.logic_or(ca.logic_or(true_a, true_b), moving))
-        may_false.append(ca.logic_or(ca.logic_or(ca.logic_not(true_a), ca.logic_not(true_b)), moving))
+    edge = kinds.edge(tol)
+    d_a, d_b = g_a - edge, g_b - edge
+    reach = 2.0 * h * ca.fmax(ca.fabs(r_a), ca.fabs(r_b)) + tol
+    # Near its boundary, unless it moves away from it at both ends of the step.
+    receding = ca.logic_and(d_a * r_a > 0, d_b * r_b > 0)
+    near = ca.logic_and(ca.fmin(ca.fabs(d_a), ca.fabs(d_b)) <= reach, ca.logic_not(receding))
+    hidden = _hidden(h, d_a, r_a, d_b, r_b) < 1.0
+    moving = ca.logic_or(ca.logic_or(kinds.changed(g_a, g_b, tol), near), hidden)
+    true_a, true_b = kinds.truth(g_a, tol), kinds.truth(g_b, tol)
+    may_true = ca.logic_or(ca.logic_or(true_a, true_b), moving)
+    may_false = ca.logic_or(ca.logic_or(ca.logic_not(true_a), ca.logic_not(true_b)), moving)
+    may_true = [may_true[k] for k in range(m)]
+    may_false = [may_false[k] for k in range(m)]
     status = ca.SX(0.0)
     for guard in guards:
         status = ca.logic_or(status, _possible(guard, index, may_true, may_false)[0])
@@ -137,20 +141,17 @@ def step_check(rates: ca.Function, relations: Sequence[Relation], index: Mapping
 
 
 def step_scan(rates: ca.Function, kinds: Sequence[str], nz: int, points: int) -> ca.Function:
+    kinds_ = _Kinds(kinds)
     m = len(kinds)
     Z = ca.SX.sym("Z", nz, points)
     tol = ca.SX.sym("tol")
     columns = [rates(Z[:, k]) for k in range(points)]
+    edge = kinds_.edge(tol)
     changed, hidden = [], []
     for k in range(points - 1):
         a, b = columns[k], columns[k + 1]
         h = Z[0, k + 1] - Z[0, k]
-        ch, hs = [], []
-        for i, kind in enumerate(kinds):
-            edge = _edge(kind, tol)
-            ch.append(_changed(kind, a[i], b[i], tol))
-            hs.append(_hidden(h, a[i] - edge, a[m + i], b[i] - edge, b[m + i]))
-        changed.append(ca.vertcat(*ch))
-        hidden.append(ca.vertcat(*hs))
+        changed.append(kinds_.changed(a[:m], b[:m], tol))
+        hidden.append(_hidden(h, a[:m] - edge, a[m:], b[:m] - edge, b[m:]))
     return ca.Function("step_scan", [Z, tol],
                        [ca.cse(ca.horzcat(*columns)), ca.cse(ca.horzcat(*changed)), ca.cse(ca.horzcat(*hidden))])

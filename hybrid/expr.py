@@ -157,30 +157,6 @@ def relations(node: BoolExpr) -> list[Relation]:
     return []
 
 
-def truth_function(node: BoolExpr, index: Mapping[int, int]) -> Callable[[np.ndarray], bool]:
-    """Compile a condition to a function of the truth vector of its relations.
-
-    ``index`` maps ``id(relation)`` to its position in the truth vector.
-    """
-    if isinstance(node, Relation):
-        k = index[id(node)]
-        return lambda truth: bool(truth[k])
-    if isinstance(node, And):
-        parts = [truth_function(item, index) for item in node.items]
-        return lambda truth: all(p(truth) for p in parts)
-    if isinstance(node, Or):
-        parts = [truth_function(item, index) for item in node.items]
-        return lambda truth: any(p(truth) for p in parts)
-    if isinstance(node, Not):
-        inner = truth_function(node.item, index)
-        return lambda truth: not inner(truth)
-    if isinstance(node, IfElse):
-        c, a, b = (truth_function(n, index) for n in (node.cond, node.then, node.other))
-        return lambda truth: a(truth) if c(truth) else b(truth)
-    value = bool(node.value)
-    return lambda truth: value
-
-
 # ------------------------------------------------------------------ parsing
 
 

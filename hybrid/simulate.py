@@ -19,9 +19,8 @@ from typing import Any
 import numpy as np
 from scipy import integrate, optimize
 
-from .compile import Evaluator, ModeInfo, TransitionInfo, compiled, parameter_vector, relation_index
+from .compile import Evaluator, ModeInfo, TransitionInfo, compiled, parameter_vector
 from .errors import ModelError, SimulationError
-from .expr import truth_function
 from .model import Automaton
 from .trajectory import HybridTrajectory, Jump, Segment
 
@@ -63,10 +62,34 @@ class _ModeRuntime:
         # Where each relation's truth flips: g = threshold (for eq/ne: the band around 0).
         self.threshold = np.where(self.le, tol, np.where(self.lt, -tol, 0.0))
         self.tol = tol
-        index = relation_index(info)
-        self.invariant = truth_function(info.invariant, index) if info.invariant is not None else None
-        self.guards = [(tr, truth_function(tr.guard, index)) for tr in info.transitions]
+        self.transitions = info.transitions
+        self.position = {tr.number: k for k, tr in enumerate(info.transitions)}
+        self.truth_in = np.zeros(len(info.relations))
+        self.conditions = Evaluator(comp.conditions[info.name], self.truth_in)
         self.negated = comp.negated[info.name]
+
+    def evaluate(self, truth: np.ndarray) -> np.ndarray:
+        """[guard of each outgoing transition..., invariant] as booleans."""
+        self.truth_in[:] = truth
+        return self.conditions() != 0
+
+    def enabled(self, truth: np.ndarray, disarmed: int | None) -> list[TransitionInfo]:
+        values = self.evaluate(truth)
+        return [self.transitions[k] for k in np.flatnonzero(values[:-1]) if self.transitions[k].number != disarmed]
+
+    def invariant_holds(self, truth: np.ndarray) -> bool:
+        return bool(self.evaluate(truth)[-1])
+
+    def guard_holds(self, number: int, truth: np.ndarray) -> bool:
+        return bool(self.evaluate(truth)[self.position[number]])
+
+    def quiet(self, truth: np.ndarray, disarmed: int | None) -> bool:
+        """The invariant holds and no armed guard does."""
+        values = self.evaluate(truth)
+        if not values[-1]:
+            return False
+        hits = np.flatnonzero(values[:-1])
+        return all(self.transitions[k].number == disarmed for k in hits)
 
     def truth(self, g: np.ndarray) -> np.ndarray:
         """Truth of each relation (last axis) under the tolerance."""
@@ -300,10 +323,10 @@ class _Run:
             g = rt.relations().copy()
             self.check_finite(g, f"a guard or invariant of mode '{self.mode}'", t, x)
             truth = rt.truth(g)
-            if disarmed is not None and not self.guard_holds(rt, disarmed, truth):
+            if disarmed is not None and not rt.guard_holds(disarmed, truth):
                 disarmed = None
             if pending is None:
-                enabled = [tr for tr, holds in rt.guards if tr.number != disarmed and holds(truth)]
+                enabled = rt.enabled(truth, disarmed)
             else:
                 # Decided where the crossing was located, on the truth just after it.
                 enabled, pending = pending, None
@@ -323,10 +346,10 @@ class _Run:
                 if len(self.rec.jumps) >= self.max_jumps:
                     return self.trajectory("max_jumps", f"max_jumps = {self.max_jumps} reached at t = {t:.10g}")
                 continue
-            if rt.invariant is not None and not rt.invariant(truth):
-                if disarmed is not None and self.guard_holds(rt, disarmed, truth):
+            if not rt.invariant_holds(truth):
+                if disarmed is not None and rt.guard_holds(disarmed, truth):
                     # No flow is possible, so the transition just taken may fire again.
-                    pending, disarmed = [tr for tr, _ in rt.guards if tr.number == disarmed], None
+                    pending, disarmed = [rt.transitions[rt.position[disarmed]]], None
                     continue
                 return self.trajectory("blocked", f"the invariant of mode '{self.mode}' does not hold at "
                                        f"t = {t:.10g} and no guard is enabled")
@@ -363,19 +386,6 @@ class _Run:
                 return estimate, (f"jump intervals shrink geometrically (ratio {r:.6g}): Zeno behaviour, "
                                   f"accumulation estimated at t = {estimate:.10g}")
         return None
-
-    @staticmethod
-    def quiet(rt: _ModeRuntime, truth: np.ndarray, disarmed: int | None) -> bool:
-        """No armed guard holds and the invariant holds."""
-        if rt.invariant is not None and not rt.invariant(truth):
-            return False
-        return not any(holds(truth) for tr, holds in rt.guards if tr.number != disarmed)
-
-    def guard_holds(self, rt: _ModeRuntime, number: int, truth: np.ndarray) -> bool:
-        for tr, holds in rt.guards:
-            if tr.number == number:
-                return holds(truth)
-        return False
 
     def jump(self, tr: TransitionInfo, t: float, x: np.ndarray, j: int) -> np.ndarray:
         self.load(t, x)
@@ -462,7 +472,7 @@ class _Run:
                             return t_event, x_event, disarmed, stop, enabled
                 rt.prev[0] = t_new
                 rt.prev[2:] = current
-                if disarmed is not None and not self.guard_holds(rt, disarmed, rt.truth(current[:m])):
+                if disarmed is not None and not rt.guard_holds(disarmed, rt.truth(current[:m])):
                     disarmed = None
             if keep_dense or self.t_eval is not None:
                 dense = dense or solver.dense_output()
@@ -508,7 +518,7 @@ class _Run:
                 flips = rt.changes(g_left, g_star, rt.truth(g_left), rt.truth(g_star)) & (hidden[k] < 1.0)
                 if flips.any():
                     right_t, g_right = t_star, g_star
-            if flips.sum() == 1 and rt.ordered[flips].all() and self.quiet(rt, rt.truth(g_right), disarmed):
+            if flips.sum() == 1 and rt.ordered[flips].all() and rt.quiet(rt.truth(g_right), disarmed):
                 # One inequality flipped and nothing holds after it: nothing could fire in
                 # between, so there is no need to locate the flip.
                 flips = flips & False
@@ -516,7 +526,7 @@ class _Run:
                 event = self.locate(rt, dense, left_t, right_t, g_left, g_right, flips, discrete, disarmed)
                 if event is not None:
                     return event
-            if disarmed is not None and not self.guard_holds(rt, disarmed, rt.truth(G[k + 1])):
+            if disarmed is not None and not rt.guard_holds(disarmed, rt.truth(G[k + 1])):
                 disarmed = None
         return None, None, disarmed, None, None
 
@@ -605,13 +615,14 @@ class _Run:
             for k in group:
                 if rt.ordered[k]:
                     after[k] = truth_b[k]
-            if disarmed is not None and not (self.guard_holds(rt, disarmed, truth) and self.guard_holds(rt, disarmed, after)):
+            if disarmed is not None and not (rt.guard_holds(disarmed, truth) and rt.guard_holds(disarmed, after)):
                 disarmed = None
-            enabled = [tr for tr, holds in rt.guards if tr.number != disarmed and holds(after)]
+            enabled = rt.enabled(after, disarmed)
             if enabled:
                 return t_c, y_c, disarmed, "jump", enabled
-            if rt.invariant is not None and not rt.invariant(after):
+            if not rt.invariant_holds(after):
                 # Flow cannot go on: the transition just taken is no longer kept back.
-                enabled = [tr for tr, holds in rt.guards if tr.number == disarmed and holds(after)]
+                enabled = [rt.transitions[rt.position[disarmed]]] if (
+                    disarmed is not None and rt.guard_holds(disarmed, after)) else []
                 return t_c, y_c, None, ("jump" if enabled else "blocked"), enabled or None
         return None
