@@ -29,6 +29,12 @@ METHODS = {"RK23": integrate.RK23, "RK45": integrate.RK45, "DOP853": integrate.D
 TERMINATIONS = ("t_final", "terminal", "zeno", "blocked", "max_jumps")
 
 
+def _finite(values: np.ndarray) -> bool:
+    # The sum is finite when every term is (inf - inf is nan): one reduction on the hot
+    # path; only an overflowing sum of finite terms needs the elementwise test.
+    return math.isfinite(values.sum()) or bool(np.isfinite(values).all())
+
+
 class _ModeRuntime:
     """A mode's compiled functions bound to the shared input buffer."""
 
@@ -57,7 +63,7 @@ class _ModeRuntime:
         self.eq = kinds == "eq"
         self.ne = kinds == "ne"
         self.ordered = self.le | self.lt
-        self.all_le = bool(self.le.all())
+        self.upper = np.where(self.le, np.nextafter(tol, np.inf), -tol)
         self.has_eq = bool((self.eq | self.ne).any())
         # Where each relation's truth flips: g = threshold (for eq/ne: the band around 0).
         self.threshold = np.where(self.le, tol, np.where(self.lt, -tol, 0.0))
@@ -93,8 +99,9 @@ class _ModeRuntime:
 
     def truth(self, g: np.ndarray) -> np.ndarray:
         """Truth of each relation (last axis) under the tolerance."""
-        if self.all_le:
-            return g <= self.tol
+        if not self.has_eq:
+            # le: g <= tol and lt: g < -tol, as one comparison against per-relation bounds.
+            return g < self.upper
         out = np.empty(g.shape, dtype=bool)
         out[..., self.le] = g[..., self.le] <= self.tol
         out[..., self.lt] = g[..., self.lt] < -self.tol
@@ -294,7 +301,7 @@ class _Run:
                                t=t, mode=self.mode, state=state, trajectory=traj)
 
     def check_finite(self, values: np.ndarray, what: str, t: float, x: np.ndarray) -> None:
-        if not np.all(np.isfinite(values)):
+        if not _finite(values):
             raise self.fail(f"{what} is not finite", t, x)
 
     def choose(self, enabled: list[TransitionInfo], t: float, x: np.ndarray) -> TransitionInfo:
@@ -449,7 +456,7 @@ class _Run:
                 raise self.fail(what, solver.t, np.concatenate([y_bad[:nc], discrete]))
             t_new = solver.t
             y_new = solver.y[:nc] if nc else solver.y[:0]
-            if not math.isfinite(y_new.sum()):
+            if not _finite(y_new):
                 raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
             dense = None
             if m:
@@ -457,7 +464,7 @@ class _Run:
                 z[1:1 + nc] = y_new
                 rt.check()
                 current, status = rt.check.results
-                if not math.isfinite(current.sum()):
+                if not _finite(current):
                     raise self.fail(f"a guard or invariant of mode '{self.mode}' is not finite", t_new,
                                     np.concatenate([y_new, discrete]))
                 if status[0]:

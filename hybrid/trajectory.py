@@ -180,7 +180,7 @@ class HybridTrajectory:
     def _flow_curves(self, per_step: int = 8):
         """(t, x) of each flow interval: from the dense output where there is
         one (smooth curves), else the samples."""
-        if not self._segments:
+        if not any(seg.interpolants for seg in self._segments):
             for jj in np.unique(self.j):
                 sel = self.j == jj
                 yield self.t[sel], self.x[sel]

@@ -339,10 +339,14 @@ def test_plot_and_repr(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
-    traj = hybrid.simulate(bouncing_ball.build(), 2.0)
-    ax = traj.plot()
-    ax.figure.savefig(tmp_path / "p.png")
-    assert (tmp_path / "p.png").stat().st_size > 1000
+    for dense in (False, True):
+        traj = hybrid.simulate(bouncing_ball.build(), 2.0, dense_output=dense)
+        ax = traj.plot()
+        # One line per state and flow interval (3 bounces: 4 intervals), one marker per jump.
+        assert len(traj.jumps) == 3 and len(ax.lines) == 2 * 4 + 3
+        assert sum(len(line.get_xdata()) for line in ax.lines) >= 2 * len(traj.t)
+        ax.figure.savefig(tmp_path / "p.png")
+        assert (tmp_path / "p.png").stat().st_size > 1000
     assert "bouncing_ball" in repr(traj) and "| t |" in traj._repr_markdown_()
 
 
