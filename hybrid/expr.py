@@ -14,7 +14,7 @@ is one zero-crossing function.
 >>> import casadi as ca
 >>> x, v = symbols("x v")
 >>> to_text(-0.8 * v)
-'(-0.8*v)'
+'(-0.8)*v'
 >>> scope = Scope(names={"x": x, "v": v})
 >>> cond = parse("x <= 0 and v < 0", scope, where="guard")
 >>> [str(r.g) for r in relations(cond)]

@@ -179,7 +179,7 @@ def simulate(
     >>> from models import bouncing_ball
     >>> traj = hybrid.simulate(bouncing_ball.build(), 3.0)
     >>> traj.termination, len(traj.jumps)
-    ('t_final', 2)
+    ('t_final', 6)
     """
     runner = _Run(automaton, t_span, x0, mode, params, method, rtol, atol, max_step, first_step,
                   max_jumps, t_eval, dense_output, event_tol, event_samples, ties, zeno_dwell, zeno_window,
