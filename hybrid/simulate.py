@@ -444,7 +444,8 @@ class _Run:
             rt.prev[0] = t
             rt.prev[2:] = rt.rates()
         t_prev, y_prev = t, y0[:nc].copy()
-        keep_dense = self.dense_output
+        keep_dense, t_eval, nd, mode = self.dense_output, self.t_eval, self.nd, self.mode
+        record_t, record_j, record_mode, record_x = self.rec.t.append, self.rec.j.append, self.rec.mode.append, self.rec.x.append
         while True:
             message = solver.step()
             if solver.status == "failed":
@@ -455,17 +456,16 @@ class _Run:
                         else f"the ODE solver failed in mode '{self.mode}': {message}")
                 raise self.fail(what, solver.t, np.concatenate([y_bad[:nc], discrete]))
             t_new = solver.t
-            y_new = solver.y[:nc] if nc else solver.y[:0]
-            if not _finite(y_new):
-                raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
+            y_new = solver.y if nc else solver.y[:0]
             dense = None
             if m:
                 z[0] = t_new
                 z[1:1 + nc] = y_new
                 rt.check()
                 current, status = rt.check.results
-                if not _finite(current):
-                    raise self.fail(f"a guard or invariant of mode '{self.mode}' is not finite", t_new,
+                if not (math.isfinite(current.sum() + y_new.sum()) or (_finite(current) and _finite(y_new))):
+                    what = "flow" if not _finite(y_new) else "a guard or invariant"
+                    raise self.fail(f"the {what} of mode '{self.mode}' is not finite", t_new,
                                     np.concatenate([y_new, discrete]))
                 if status[0]:
                     dense = solver.dense_output()
@@ -481,10 +481,18 @@ class _Run:
                 rt.prev[2:] = current
                 if disarmed is not None and not rt.guard_holds(disarmed, rt.truth(current[:m])):
                     disarmed = None
-            if keep_dense or self.t_eval is not None:
+            elif not _finite(y_new):
+                raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
+            if keep_dense or t_eval is not None:
                 dense = dense or solver.dense_output()
-            self.finish_segment(segment, dense, t_new)
-            self.record_flow(t_prev, t_new, dense, y_new, j, discrete)
+                self.finish_segment(segment, dense, t_new)
+                self.record_flow(t_prev, t_new, dense, y_new, j, discrete)
+            else:
+                segment.t_end = t_new
+                record_t(t_new)
+                record_j(j)
+                record_mode(mode)
+                record_x(np.concatenate([y_new, discrete]) if nd else y_new.copy())
             t_prev, y_prev = t_new, y_new.copy()
             if solver.status == "finished" or t_new >= self.tf:
                 x_end = np.concatenate([y_new, discrete])
