@@ -380,6 +380,10 @@ class Automaton:
         from .graph import mode_graph
         return mode_graph(self)
 
+    def __reduce__(self):
+        # Pickled (for process pools) as its plain data; the compiled cache is rebuilt on use.
+        return (from_dict, (self.to_dict(),))
+
     def _repr_markdown_(self) -> str:
         lines = [f"**Automaton `{self.name}`**: {len(self.modes)} modes, {len(self.transitions)} transitions, "
                  f"states {', '.join(self.states) or '-'}" + (f"; discrete {', '.join(self.discrete)}" if self.discrete else "")]

@@ -211,5 +211,14 @@ def test_to_dict_is_json_serialisable():
         assert json.loads(json.dumps(model.to_dict())) == model.to_dict()
 
 
+def test_automata_pickle_as_plain_data():
+    import pickle
+
+    model = thermostat.build()
+    hybrid.simulate(model, 1.0)  # fills the compiled cache, which must not travel
+    back = pickle.loads(pickle.dumps(model))
+    assert back == model and "compiled" not in back._cache
+
+
 def test_notebook_reprs():
     assert "thermostat" in thermostat.build()._repr_markdown_()
