@@ -432,7 +432,7 @@ class _Run:
             rhs_used = rhs
             d0 = rhs(t, y0)
             self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
-        segment = Segment(j, self.mode, t, t, [t], [], discrete, x.copy())
+        segment = Segment(j, self.mode, t, t, [t], [], discrete)
         self.rec.segments.append(segment)
         try:
             solver = self.method(rhs_used, t, y0, self.tf, **self.options)

@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SimulationError
 
 
 @dataclass(frozen=True)
@@ -36,7 +35,6 @@ class Segment:
     times: list[float]          # step boundaries
     interpolants: list[Any]     # scipy DenseOutput per step
     discrete: np.ndarray        # discrete state values during the segment
-    start: np.ndarray           # full state at t_start (used when the segment has no steps)
 
 
 class HybridTrajectory:
@@ -213,8 +211,3 @@ class HybridTrajectory:
         return (f"**HybridTrajectory** `{self.automaton_name}`: {len(self.t)} samples, "
                 f"t in [{self.t[0]:g}, {self.t[-1]:g}], termination `{self.termination}` ({self.message})\n\n"
                 f"| t | j | source | target | label |\n|---|---|---|---|---|\n{rows}{more}")
-
-
-def _raise(message: str, trajectory: HybridTrajectory, t: float, mode: str, state: dict[str, float]) -> None:
-    raise SimulationError(f"{message} (t = {t:.10g}, mode '{mode}', state {state})",
-                          t=t, mode=mode, state=state, trajectory=trajectory)

@@ -1,9 +1,8 @@
+import dataclasses
 import json
 import math
-from pathlib import Path
 
 import networkx as nx
-import numpy as np
 import pytest
 
 import hybrid
@@ -90,7 +89,7 @@ def test_automata_are_values():
     assert c != a and c.params["e"] == 0.5 and a.params["e"] == 0.8
     with pytest.raises(ModelError, match="unknown parameter"):
         a.with_params(k=1.0)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         a.name = "other"
     with pytest.raises(TypeError):
         a.params["e"] = 1.0
