@@ -54,7 +54,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     params = dict(_parse_param(p) for p in args.param)
     if params:
         model = model.with_params(**params)
-    options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps}
+    options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps,
+               "progress": sys.stderr.isatty()}
     if args.max_step is not None:
         options["max_step"] = args.max_step
     try:

@@ -158,6 +158,7 @@ def simulate(
     zeno_dwell: float = 1e-9,
     zeno_window: int = 8,
     zeno_horizon: float = 1e-4,
+    progress: bool = False,
 ) -> HybridTrajectory:
     """Simulate a hybrid automaton over ``t_span`` (``t_final`` or ``(t0, t_final)``).
 
@@ -174,6 +175,7 @@ def simulate(
     reported as Zeno (chattering), and so is a run of ``zeno_window`` jump
     intervals shrinking by a steady ratio once the extrapolated time left to
     the accumulation point is below ``zeno_horizon * max(1, |t|)``.
+    ``progress=True`` shows a progress bar over simulated time (tqdm).
 
     >>> import hybrid
     >>> from models import bouncing_ball
@@ -184,7 +186,14 @@ def simulate(
     runner = _Run(automaton, t_span, x0, mode, params, method, rtol, atol, max_step, first_step,
                   max_jumps, t_eval, dense_output, event_tol, event_samples, ties, zeno_dwell, zeno_window,
                   zeno_horizon)
-    return runner.run()
+    if not progress:
+        return runner.run()
+    from tqdm import tqdm
+
+    with tqdm(total=runner.tf - runner.t0, desc=automaton.name, unit="s", leave=False,
+              bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} [{elapsed}<{remaining}]") as bar:
+        runner.progress = bar
+        return runner.run()
 
 
 class _Run:
@@ -256,6 +265,7 @@ class _Run:
         if self.mode not in self.runtime:
             raise ModelError(f"simulate: mode '{self.mode}' does not exist")
         self.rec = _Recorder(names)
+        self.progress = None
 
     # ---------------------------------------------------------------- utils
     def load(self, t: float, x: np.ndarray) -> None:
@@ -494,6 +504,8 @@ class _Run:
                 record_mode(mode)
                 record_x(np.concatenate([y_new, discrete]) if nd else y_new.copy())
             t_prev, y_prev = t_new, y_new.copy()
+            if self.progress is not None:
+                self.progress.update(t_new - self.t0 - self.progress.n)
             if solver.status == "finished" or t_new >= self.tf:
                 x_end = np.concatenate([y_new, discrete])
                 return t_new, x_end, disarmed, "t_final", None

@@ -357,3 +357,9 @@ def test_at_chooses_the_jump_count():
     assert traj.at(t1)["v"] > 0
     g = 9.81
     assert traj.at(0.3, j=0)["x"] == pytest.approx(1.0 - 0.5 * g * 0.09, rel=1e-9)
+
+
+def test_progress_bar_reaches_the_end(capsys):
+    traj = hybrid.simulate(thermostat.build(), 50.0, progress=True)
+    assert traj.termination == "t_final"
+    assert "thermostat" in capsys.readouterr().err
