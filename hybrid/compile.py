@@ -9,6 +9,7 @@ numpy arguments, which would dominate the simulation).
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -269,10 +270,37 @@ def _negated_pairs(relations: list[Relation], z: ca.SX) -> dict[int, int]:
     return pairs
 
 
+_SHARED: "OrderedDict[tuple, dict]" = OrderedDict()
+_SHARED_SIZE = 16
+
+
+def _shared(automaton: "Automaton") -> dict:
+    """The cache entry for the automaton's structure (least recently used dropped first)."""
+    key = automaton.structure_key()
+    entry = _SHARED.get(key)
+    if entry is None:
+        entry = _SHARED[key] = {}
+        while len(_SHARED) > _SHARED_SIZE:
+            _SHARED.popitem(last=False)
+    else:
+        _SHARED.move_to_end(key)
+    return entry
+
+
+def analysis_of(automaton: "Automaton") -> Analysis:
+    entry = _shared(automaton)
+    if "analysis" not in entry:
+        entry["analysis"] = analyse(automaton)
+    return entry["analysis"]
+
+
 def compiled(automaton: "Automaton") -> Compiled:
     cache = automaton._cache
     if "compiled" not in cache:
-        cache["compiled"] = Compiled(cache["analysis"])
+        entry = _shared(automaton)
+        if "compiled" not in entry:
+            entry["compiled"] = Compiled(cache["analysis"])
+        cache["compiled"] = entry["compiled"]
     return cache["compiled"]
 
 

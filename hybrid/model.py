@@ -252,9 +252,10 @@ class Automaton:
         object.__setattr__(self, "initial", self._check_initial(self.initial))
         object.__setattr__(self, "description", str(self.description or ""))
         self._check_names()
-        # Parsing every expression is the validation of names, types and indices.
-        from .compile import analyse
-        self._cache["analysis"] = analyse(self)
+        # Parsing every expression is the validation of names, types and indices.  Automata
+        # that differ only in parameter values (with_params, a campaign's scenarios) share it.
+        from .compile import analysis_of
+        self._cache["analysis"] = analysis_of(self)
 
     # ----------------------------------------------------------- validation
     def _check_initial(self, initial: Mapping[str, Any]) -> FrozenMap:
@@ -327,6 +328,12 @@ class Automaton:
                     if over not in self.params or not isinstance(self.params[over], tuple):
                         raise ModelError(f"transition '{tr.name}': foreach '{index}' ranges over "
                                          f"'{over}', which is not a parameter array")
+
+    def structure_key(self) -> tuple:
+        """Everything but the parameter values (their names and shapes stay): two
+        automata with the same key compile to the same functions."""
+        shapes = tuple((k, len(v) if isinstance(v, tuple) else None) for k, v in self.params.items())
+        return (self.states, self.discrete, shapes, self.modes, self.transitions)
 
     # --------------------------------------------------------------- access
     @property
