@@ -49,6 +49,7 @@ class ModeInfo:
     invariant: BoolExpr | None
     transitions: list[TransitionInfo]
     relations: list[Relation] = field(default_factory=list)
+    output_arrays: dict[str, list[ca.SX]] = field(default_factory=dict)
 
 
 @dataclass
@@ -91,18 +92,36 @@ def analyse(automaton: "Automaton") -> Analysis:
     modes: dict[str, ModeInfo] = {}
     for number, mode in enumerate(automaton.modes):
         where = f"mode '{mode.name}'"
-        scope = Scope(names=dict(base), arrays=arrays)
+        scope = Scope(names=dict(base), arrays=dict(arrays))
         outputs: dict[str, ca.SX] = {}
-        for oname, text in mode.outputs.items():
-            outputs[oname] = parse_number(text, scope, f"{where}, output '{oname}'")
-            scope.names[oname] = outputs[oname]
+        output_arrays: dict[str, list[ca.SX]] = {}
+        for oname in _output_order(mode, where):
+            text = mode.outputs[oname]
+            if isinstance(text, str):
+                outputs[oname] = parse_number(text, scope, f"{where}, output '{oname}'")
+                scope.names[oname] = outputs[oname]
+                continue
+            (index, over), = text["foreach"].items()
+            if index in scope.names or index in scope.arrays:
+                raise ModelError(f"{where}, output '{oname}': foreach index '{index}' clashes with another name")
+            if isinstance(over, str) and (over not in automaton.params or not isinstance(automaton.params[over], tuple)):
+                raise ModelError(f"{where}, output '{oname}': foreach '{index}' ranges over '{over}', "
+                                 "which is not a parameter array")
+            count = len(automaton.params[over]) if isinstance(over, str) else int(over)
+            elements = []
+            for k in range(count):
+                scope.names[index] = ca.SX(float(k))
+                elements.append(parse_number(text["value"], scope, f"{where}, output '{oname}[{k}]'"))
+            scope.names.pop(index, None)
+            output_arrays[oname] = elements
+            scope.arrays[oname] = elements
         flow = [parse_number(mode.flow[s], scope, f"{where}, flow of '{s}'") if s in mode.flow else ca.SX(0.0)
                 for s in automaton.states]
         invariant = None
         if mode.invariant is not None:
             invariant = parse_condition(mode.invariant, scope, f"{where}, invariant")
         modes[mode.name] = ModeInfo(mode.name, number, mode.terminal, ca.vertcat(*flow) if flow else ca.SX(0, 1),
-                                    outputs, invariant, [])
+                                    outputs, invariant, [], output_arrays=output_arrays)
 
     transitions: list[TransitionInfo] = []
     for template, tr in enumerate(automaton.transitions):
@@ -114,7 +133,7 @@ def analyse(automaton: "Automaton") -> Analysis:
             count = len(automaton.params[over]) if isinstance(over, str) else int(over)
             indices = list(range(count))
         for k in indices:
-            scope = Scope(names=dict(base), arrays=arrays)
+            scope = Scope(names=dict(base), arrays={**arrays, **source.output_arrays})
             scope.names.update(source.outputs)
             label = tr.name if k is None else f"{tr.name}[{k}]"
             if k is not None:
@@ -141,6 +160,30 @@ def analyse(automaton: "Automaton") -> Analysis:
         info.relations = list(seen.values())
 
     return Analysis(z, names, len(state_syms), len(discrete_syms), param_slices, modes, transitions)
+
+
+def _output_order(mode, where: str) -> list[str]:
+    """The outputs in an order where each comes after those it uses (declaration
+    order among independent ones), so that a file's key order does not matter."""
+    import ast
+
+    import networkx as nx
+
+    graph = nx.DiGraph()
+    graph.add_nodes_from(mode.outputs)
+    for name, value in mode.outputs.items():
+        text = value if isinstance(value, str) else value["value"]
+        try:
+            used = {n.id for n in ast.walk(ast.parse(text.strip(), mode="eval")) if isinstance(n, ast.Name)}
+        except SyntaxError:
+            continue  # reported with its column when the output is parsed
+        graph.add_edges_from((other, name) for other in used if other in mode.outputs and other != name)
+    try:
+        position = {name: k for k, name in enumerate(mode.outputs)}
+        return list(nx.lexicographical_topological_sort(graph, key=position.get))
+    except nx.NetworkXUnfeasible:
+        cycle = " -> ".join(a for a, _ in nx.find_cycle(graph))
+        raise ModelError(f"{where}, outputs: they depend on each other in a cycle ({cycle})") from None
 
 
 def parameter_vector(automaton: "Automaton", analysis: Analysis, overrides: dict[str, Any] | None = None) -> np.ndarray:

@@ -40,7 +40,10 @@ FUNCTIONS: dict[str, int | None] = {
     "atan2": 2, "sinh": 1, "cosh": 1, "tanh": 1, "exp": 1, "log": 1,
     "sqrt": 1, "abs": 1, "sign": 1, "floor": 1, "ceil": 1,
     "min": None, "max": None, "hypot": 2,
+    # Reductions over an array (a parameter array or an output family):
+    "sum": 1, "argmin": 1, "argmax": 1,
 }
+REDUCTIONS = frozenset({"min", "max", "sum", "argmin", "argmax"})
 #: Names with a fixed meaning in every expression.
 CONSTANTS: dict[str, float] = {"pi": math.pi}
 RESERVED = frozenset(FUNCTIONS) | frozenset(CONSTANTS) | {"t", "True", "False", "and", "or", "not", "if", "else"}
@@ -270,7 +273,7 @@ class _Parser:
         if key in CONSTANTS:
             return ca.SX(CONSTANTS[key])
         if key in self.scope.arrays:
-            raise self.fail(node, f"parameter array '{key}' must be indexed, as {key}[i]")
+            raise self.fail(node, f"array '{key}' must be indexed, as {key}[i], or reduced, as min({key})")
         if key in FUNCTIONS:
             raise self.fail(node, f"function '{key}' must be called")
         raise self.fail(node, "unknown name")
@@ -309,6 +312,10 @@ class _Parser:
             raise self.fail(node, "keyword arguments are not allowed")
         if any(isinstance(a, ast.Starred) for a in node.args):
             raise self.fail(node, "starred arguments are not allowed")
+        if fname in REDUCTIONS and any(isinstance(a, ast.Name) and a.id in self.scope.arrays for a in node.args):
+            return self.reduce(node, fname)
+        if fname in ("sum", "argmin", "argmax"):
+            raise self.fail(node, f"'{fname}' takes one array (a parameter array or an output family)")
         arity = FUNCTIONS[fname]
         if arity is None and len(node.args) < 2:
             raise self.fail(node, f"'{fname}' takes two or more arguments")
@@ -327,9 +334,43 @@ class _Parser:
             out = fold(out, a)
         return out
 
+    def reduce(self, node: ast.Call, fname: str) -> ca.SX:
+        """min/max over arrays and numbers; sum, argmin, argmax over one array."""
+        values: list[ca.SX] = []
+        for a in node.args:
+            if isinstance(a, ast.Name) and a.id in self.scope.arrays:
+                values.extend(self.scope.arrays[a.id])
+            elif fname in ("min", "max"):
+                values.append(self.numeric(a))
+            else:
+                raise self.fail(node, f"'{fname}' takes one array")
+        if fname in ("sum", "argmin", "argmax") and len(node.args) != 1:
+            raise self.fail(node, f"'{fname}' takes one array")
+        if fname == "sum":
+            out = ca.SX(0.0)
+            for v in values:
+                out = out + v
+            return out
+        if not values:
+            if fname in ("argmin", "argmax"):
+                return ca.SX(-1.0)  # no element
+            raise self.fail(node, f"'{fname}' of an empty array (add a number: {fname}(array, default))")
+        if fname in ("min", "max"):
+            fold = ca.fmin if fname == "min" else ca.fmax
+            out = values[0]
+            for v in values[1:]:
+                out = fold(out, v)
+            return out
+        best, where = values[0], ca.SX(0.0)
+        for k, v in enumerate(values[1:], start=1):
+            better = v < best if fname == "argmin" else v > best
+            where = ca.if_else(better, float(k), where)
+            best = ca.if_else(better, v, best)
+        return where
+
     def subscript(self, node: ast.Subscript) -> ca.SX:
         if not isinstance(node.value, ast.Name) or node.value.id not in self.scope.arrays:
-            raise self.fail(node, "only parameter arrays may be subscripted")
+            raise self.fail(node, "only parameter arrays and output families may be subscripted")
         if isinstance(node.slice, (ast.Slice, ast.Tuple)):
             raise self.fail(node, "a parameter array takes one index")
         array_name = node.value.id

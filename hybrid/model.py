@@ -46,12 +46,12 @@ class FrozenMap(Mapping):
         return len(self._data)
 
     def __hash__(self) -> int:
-        return hash(tuple(self._data.items()))
+        return hash(frozenset(self._data.items()))
 
     def __eq__(self, other: object) -> bool:
+        # Like dicts, order-insensitive: a TOML writer may reorder keys (tables after values).
         if isinstance(other, Mapping):
-            return list(self.items()) == list(other.items()) if isinstance(other, FrozenMap) \
-                else dict(self._data) == dict(other)
+            return dict(self._data) == dict(other)
         return NotImplemented
 
     def __repr__(self) -> str:
@@ -59,6 +59,29 @@ class FrozenMap(Mapping):
 
     def __reduce__(self):  # picklable for process pools (never used for model files)
         return (FrozenMap, (self._data,))
+
+
+def _output(value: Any, where: str) -> Any:
+    """An output is an expression, or a family {"foreach": {"k": array or count}, "value": expr}."""
+    if isinstance(value, Mapping):
+        if set(value) != {"foreach", "value"}:
+            raise ModelError(f"{where}: an output family is {{'foreach': {{index: array}}, 'value': expression}}")
+        foreach = value["foreach"]
+        if not isinstance(foreach, Mapping) or len(foreach) != 1:
+            raise ModelError(f"{where}: foreach must map one index name to an array parameter or a count")
+        (index, over), = foreach.items()
+        if not isinstance(index, str) or not index.isidentifier() or index in RESERVED:
+            raise ModelError(f"{where}: foreach index {index!r} is not a usable name")
+        if isinstance(over, bool) or not isinstance(over, (str, int)) or (isinstance(over, int) and over < 0):
+            raise ModelError(f"{where}: foreach '{index}' must range over an array parameter or a count")
+        return FrozenMap({"foreach": FrozenMap({index: over}), "value": to_text(value["value"], where)})
+    return to_text(value, where)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, FrozenMap):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
 
 
 def _expressions(mapping: Mapping | None, where: str) -> FrozenMap:
@@ -82,6 +105,9 @@ class Mode:
     states not named have zero flow.  ``outputs`` are named expressions, in
     order (each may use the earlier ones), usable in this mode's flow,
     invariant and outgoing guards and resets, and recorded on trajectories.
+    An output may be a family, ``{"foreach": {"k": "h"}, "value": "..."}``:
+    one value per index of the array ``h``, used as ``name[i]`` or reduced
+    with ``min(name)``, ``max``, ``sum``, ``argmin``, ``argmax``.
     Entering a ``terminal`` mode ends a simulation.
     """
 
@@ -98,7 +124,11 @@ class Mode:
         object.__setattr__(self, "flow", _expressions(self.flow, f"{where}, flow"))
         if self.invariant is not None:
             object.__setattr__(self, "invariant", to_text(self.invariant, f"{where}, invariant"))
-        object.__setattr__(self, "outputs", _expressions(self.outputs, f"{where}, outputs"))
+        outputs = self.outputs or {}
+        if not isinstance(outputs, Mapping):
+            raise ModelError(f"{where}, outputs: expected a mapping of name -> expression")
+        object.__setattr__(self, "outputs", FrozenMap({str(k): _output(v, f"{where}, output '{k}'")
+                                                     for k, v in outputs.items()}))
         object.__setattr__(self, "terminal", bool(self.terminal))
 
     def to_dict(self) -> dict[str, Any]:
@@ -106,7 +136,7 @@ class Mode:
         if self.invariant is not None:
             out["invariant"] = self.invariant
         if self.outputs:
-            out["outputs"] = dict(self.outputs)
+            out["outputs"] = {k: _plain(v) for k, v in self.outputs.items()}
         if self.terminal:
             out["terminal"] = True
         return out

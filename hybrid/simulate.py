@@ -623,6 +623,18 @@ class _Run:
                     crossings.append((t_b if abs(fb) < abs(fa) else t_a, k))
                     continue
                 root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=4 * np.finfo(float).eps)
+            f_root = f(root)
+            if abs(f_root) > 10 * self.event_tol and np.sign(f_root) != np.sign(fb):
+                # A jump in the relation (a step function such as argmin): brentq brackets the
+                # discontinuity; take the first point on its far side, so the state used by
+                # the guard and the reset is the one after the change.
+                step = xtol
+                while root < t_b:
+                    candidate = min(root + step, t_b)
+                    if np.sign(f(candidate)) == np.sign(fb):
+                        root = candidate
+                        break
+                    step *= 2.0
             crossings.append((root, k))
             if level == 0.0:
                 found[int(k)] = root

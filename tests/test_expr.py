@@ -29,6 +29,8 @@ def value(text, x=0.7, y=-0.3, h=(1.0, 2.0, 3.0)):
     ("ceil(x)", 1.0), ("min(x, y, 0.1)", -0.3), ("max(x, y, 0.1)", 0.7), ("hypot(x, y)", math.hypot(0.7, -0.3)),
     ("x**2 - 2*x*y + 1/x", 0.49 + 0.42 + 1 / 0.7), ("-x + +y", -1.0), ("pi", math.pi),
     ("x if y < 0 else 2*x", 0.7), ("x if y > 0 else 2*x", 1.4), ("h[0] + h[2]", 4.0), ("h[1 + 1]", 3.0),
+    ("min(h)", 1.0), ("max(h, x)", 3.0), ("min(h, y)", -0.3), ("sum(h)", 6.0), ("argmin(h)", 0.0),
+    ("argmax(h)", 2.0),
 ])
 def test_numbers_and_functions_match_python(text, expected):
     assert value(text) == pytest.approx(expected, rel=1e-14, abs=1e-15)
@@ -36,7 +38,7 @@ def test_numbers_and_functions_match_python(text, expected):
 
 def test_every_whitelisted_function_is_tested():
     covered = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "log",
-               "sqrt", "abs", "sign", "floor", "ceil", "min", "max", "hypot"}
+               "sqrt", "abs", "sign", "floor", "ceil", "min", "max", "hypot", "sum", "argmin", "argmax"}
     assert covered == set(FUNCTIONS)
 
 
@@ -54,6 +56,8 @@ def test_every_whitelisted_function_is_tested():
     ("max(x)", "max(x)", 1),
     ("sin(x=1)", "sin(x=1)", 1),
     ("h", "h", 1),
+    ("sum(x)", "sum(x)", 1),
+    ("argmin(h, h)", "argmin(h, h)", 1),
     ("h[5]", "h[5]", 1),
     ("h[0.5]", "h[0.5]", 1),
     ("h[0:2]", "h[0:2]", 1),
@@ -148,3 +152,16 @@ def test_to_text_of_numbers_is_exact():
     with pytest.raises(ModelError):
         to_text(object())
     assert to_text(np.float64(2.5)) == "2.5"
+
+
+def test_argmin_takes_the_first_of_equal_elements():
+    i = ca.SX.sym("i")
+    scope = Scope(names={"x": X}, arrays={"h": H})
+    f = ca.Function("f", [*H], [parse_number("argmin(h)", scope, "t"), parse_number("argmax(h)", scope, "t")])
+    assert [float(v) for v in f(2.0, 1.0, 1.0)] == [1.0, 0.0]
+    assert [float(v) for v in f(5.0, 7.0, 7.0)] == [0.0, 1.0]
+    empty = Scope(names={}, arrays={"e": []})
+    assert float(ca.evalf(parse_number("argmin(e)", empty, "t"))) == -1.0
+    assert float(ca.evalf(parse_number("min(e, 4)", empty, "t"))) == 4.0
+    with pytest.raises(ModelError, match="empty array"):
+        parse_number("min(e)", empty, "t")

@@ -363,3 +363,25 @@ def test_progress_bar_reaches_the_end(capsys):
     traj = hybrid.simulate(thermostat.build(), 50.0, progress=True)
     assert traj.termination == "t_final"
     assert "thermostat" in capsys.readouterr().err
+
+
+def test_output_families_index_and_reduce(tmp_path):
+    # The nearest of several points, through an output family and argmin.
+    model = Automaton(
+        name="nearest", states=["x"], discrete=["near"], params={"px": [2.0, 5.0, 9.0]},
+        modes=[Mode("m", {"x": "1"}, outputs={"dist": {"foreach": {"k": "px"}, "value": "abs(x - px[k])"},
+                                             "closest": "argmin(dist)", "gap": "min(dist, 100)"})],
+        transitions=[Transition("m", "m", "abs(closest - near) > 0.5", {"near": "closest"}, label="switch")],
+        initial={"mode": "m", "state": {"x": 0.0, "near": 0}})
+    traj = hybrid.simulate(model, 10.0, rtol=1e-10)
+    # The nearest point changes at the midpoints 3.5 and 7.
+    assert np.allclose([jp.t for jp in traj.jumps], [3.5, 7.0], atol=1e-9)
+    assert [jp.post["near"] for jp in traj.jumps] == [1.0, 2.0]
+    assert np.allclose(traj.output("gap"), np.min(np.abs(traj.state("x")[:, None] - [2.0, 5.0, 9.0]), axis=1))
+    hybrid.dump(model, tmp_path / "n.toml")
+    back = hybrid.load(tmp_path / "n.toml")
+    assert back == model and "foreach" in (tmp_path / "n.toml").read_text()
+    with pytest.raises(ModelError, match="not a parameter array"):
+        Automaton(name="bad", states=["x"], params={"q": 1.0},
+                  modes=[Mode("m", {"x": "1"}, outputs={"d": {"foreach": {"k": "q"}, "value": "x"}})],
+                  transitions=[], initial={"mode": "m", "state": {"x": 0.0}})
