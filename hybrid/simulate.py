@@ -641,8 +641,14 @@ class _Run:
         crossings.sort()
         handled = 0
         while handled < len(crossings):
-            t_c = crossings[handled][0]
-            group = [k for (tc, k) in crossings[handled:] if tc - t_c <= 4 * np.finfo(float).eps * max(1.0, abs(t_c))]
+            # Crossings a few rounding errors apart are one event (e.g. a distance crossing a
+            # threshold and the argmin that depends on it): decide at the latest of them, on the
+            # far side of all, so that the reset and the next mode see the state after the event.
+            first = crossings[handled][0]
+            window = 64 * np.finfo(float).eps * max(1.0, abs(first))
+            members = [(tc, k) for (tc, k) in crossings[handled:] if tc - first <= window]
+            group = [k for _, k in members]
+            t_c = max(tc for tc, _ in members)
             handled += len(group)
             y_c = y_at(t_c)
             g_c = self.relation_values(rt, t_c, y_c)

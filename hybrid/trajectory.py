@@ -122,6 +122,30 @@ class HybridTrajectory:
                              "(simulate(..., dense_output=True) keeps it)")
         raise ValueError(f"t = {t} (j = {j}) is not in the hybrid time domain of this trajectory")
 
+    def resample(self, spacing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(t, j, mode, x) on every flow interval at most ``spacing`` apart, from the dense
+        output (each interval's ends included), for plots and measurements along the
+        continuous trajectory.  Needs ``simulate(..., dense_output=True)``."""
+        if not any(seg.interpolants for seg in self._segments):
+            raise ValueError("this trajectory has no dense output (simulate(..., dense_output=True) keeps it)")
+        ts, js, modes, xs = [], [], [], []
+        for seg in self._segments:
+            if not seg.interpolants or seg.t_end <= seg.t_start:
+                continue
+            n = max(2, int(np.ceil((seg.t_end - seg.t_start) / spacing)) + 1)
+            grid = np.linspace(seg.t_start, seg.t_end, n)
+            which = np.clip(np.searchsorted(seg.times, grid, side="right") - 1, 0, len(seg.interpolants) - 1)
+            nc = len(self.state_names) - len(seg.discrete)
+            cont = np.empty((n, nc))
+            for k in np.unique(which):
+                sel = which == k
+                cont[sel] = np.asarray(seg.interpolants[k](grid[sel])).reshape(-1, sel.sum())[:nc].T
+            ts.append(grid)
+            js.append(np.full(n, seg.j))
+            modes.append(np.full(n, seg.mode))
+            xs.append(np.hstack([cont, np.broadcast_to(seg.discrete, (n, len(seg.discrete)))]))
+        return np.concatenate(ts), np.concatenate(js), np.concatenate(modes), np.vstack(xs)
+
     def _at_sample(self, t: float, j: int | None) -> int | None:
         """Index of the last sample exactly at t (with jump count j)."""
         hits = np.nonzero((self.t == t) & ((self.j == j) if j is not None else True))[0]

@@ -1,0 +1,251 @@
+"""The navigation architecture as one hybrid automaton (docs/navigation.md).
+
+Modes (Fig. 1 of the paper): ``attraction`` (to the target), ``avoid_attractive`` and
+``avoid_repulsive`` (the two phases of obstacle avoidance, the obstacle being the discrete
+state ``i``), and the terminal ``target_reached``.  The obstacles are parameter arrays, so
+the mode graph is the same for any number of them; "switch to obstacle j" is one transition
+family, and the per-obstacle geometry is a family of outputs.
+
+The parameter-adaptation block of the paper is the pair of self-loops ``adapt v`` and
+``adapt w`` that follow every adaptation event at the same instant (a jump chain): the
+event stores the applied controls (``v_pre``, ``w_pre``), then ``adapt v`` sets
+``A_v = v_pre - v_nom`` in the new mode, and ``adapt w`` sets ``A_w = w_pre - w_nom``
+(w_nom uses the new applied velocity, so it is computed after ``A_v``).  The same two
+jumps add the control jumps ``|u+ - u-|`` to the indicators I_v, I_w.
+
+Every derivative the model needs (theta_d', and v', w' for the indicators) is exact: the
+limit-cycle field's derivatives are taken by CasADi and printed into the model's text.
+
+>>> from models.navigation import Scenario, Obstacle, build
+>>> model = build(Scenario(obstacles=(Obstacle(10.0, 10.0, 1.0, 0.5),)))
+>>> sorted(model.graph().nodes)
+['attraction', 'avoid_attractive', 'avoid_repulsive', 'target_reached']
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+import hybrid
+
+from .scenario import Scenario
+
+ATTRACTION, APPROACH, DEPART, REACHED = "attraction", "avoid_attractive", "avoid_repulsive", "target_reached"
+BIG = 1e6  # "no obstacle": the distance given to unconstrained obstacles
+ADAPT_LABELS = ("adapt v", "adapt w")
+
+STATES = ["x", "y", "th", "sig", "A_v", "A_w", "v_pre", "w_pre", "grow", "I_v", "I_w", "L"]
+DISCRETE = ["i", "dir", "adapt"]
+
+
+def _field(kind: str) -> tuple[list[ca.SX], ca.SX]:
+    """The limit-cycle field in the ellipse frame and its first two time
+    derivatives, as CasADi expressions of named symbols (printed into the model)."""
+    xe, ye, a, b, m = hybrid.symbols("xe ye a b m")
+    xed, yed, ad = hybrid.symbols("xed yed ad")
+    xedd, yedd = hybrid.symbols("xedd yedd")
+    q = 1 - xe ** 2 / a ** 2 - ye ** 2 / b ** 2
+    if kind == "scaled":
+        field = ca.vertcat(m * (a / b) * ye + xe * q, -m * (b / a) * xe + ye * q)
+    else:
+        field = ca.vertcat(m * ye + xe * q, -m * xe + ye * q)
+    X = ca.vertcat(xe, ye, a, b)
+    Xd = ca.vertcat(xed, yed, ad, ad)
+    Xdd = ca.vertcat(xedd, yedd, 0, 0)
+    first = ca.jtimes(field, X, Xd)
+    second = ca.jtimes(first, X, Xd) + ca.jtimes(field, X, Xdd)
+    return [field[0], field[1], first[0], first[1], second[0], second[1]], field
+
+
+def _target_direction() -> list[ca.SX]:
+    """(x_T - x, y_T - y) and its first two time derivatives."""
+    x, y, xT, yT = hybrid.symbols("x y xT yT")
+    xd, yd, xdd, ydd = hybrid.symbols("xd yd xdd ydd")
+    F = ca.vertcat(xT - x, yT - y)
+    X, Xd, Xdd = ca.vertcat(x, y), ca.vertcat(xd, yd), ca.vertcat(xdd, ydd)
+    first = ca.jtimes(F, X, Xd)
+    second = ca.jtimes(first, X, Xd) + ca.jtimes(F, X, Xdd)
+    return [F[0], F[1], first[0], first[1], second[0], second[1]]
+
+
+def _family(value: str) -> dict:
+    return {"foreach": {"k": "oh"}, "value": value}
+
+
+def _obstacle_outputs(sensor: bool) -> dict:
+    """Per-obstacle geometry (output families over k) and the choice of the
+    obstacle to avoid (Algorithm 1): the closest constrained one."""
+    out = {
+        "cx": _family("oh[k] + ovx[k]*t"),
+        "cy": _family("ok[k] + ovy[k]*t"),
+        "cos_o": _family("cos(oOm[k])"),
+        "sin_o": _family("sin(oOm[k])"),
+        "AI": _family("oA[k] + RR + margin"),
+        "BI": _family("oB[k] + RR + margin"),
+        # The robot and the target in the influence ellipse's frame, scaled to the unit circle.
+        "px": _family("(cos_o[k]*(x - cx[k]) + sin_o[k]*(y - cy[k]))/AI[k]"),
+        "py": _family("(-sin_o[k]*(x - cx[k]) + cos_o[k]*(y - cy[k]))/BI[k]"),
+        "qx": _family("(cos_o[k]*(xT - cx[k]) + sin_o[k]*(yT - cy[k]))/AI[k]"),
+        "qy": _family("(-sin_o[k]*(xT - cx[k]) + cos_o[k]*(yT - cy[k]))/BI[k]"),
+        "ex": _family("qx[k] - px[k]"),
+        "ey": _family("qy[k] - py[k]"),
+        "foot": _family("min(max(-(px[k]*ex[k] + py[k]*ey[k])/(ex[k]**2 + ey[k]**2), 0), 1)"),
+        # Squared distance from the centre to the segment robot -> target: constrained iff <= 1.
+        "seg": _family("(px[k] + foot[k]*ex[k])**2 + (py[k] + foot[k]*ey[k])**2"),
+        "D": _family("hypot(x - cx[k], y - cy[k])"),
+        # Obstacle frame: X from the obstacle centre to the target.
+        "xO": _family("((x - cx[k])*(xT - cx[k]) + (y - cy[k])*(yT - cy[k]))/hypot(xT - cx[k], yT - cy[k])"),
+        "yO": _family("((y - cy[k])*(xT - cx[k]) - (x - cx[k])*(yT - cy[k]))/hypot(xT - cx[k], yT - cy[k])"),
+    }
+    perceived = " and D[k]*(1 - 1/sqrt(px[k]**2 + py[k]**2)) <= sensor" if sensor else ""
+    out["cand"] = _family(f"D[k] if seg[k] <= 1{perceived} else {BIG!r}")
+    out["Dmin"] = f"min(cand, {BIG!r})"
+    out["nearest"] = "argmin(cand)"
+    return out
+
+
+def _adaptive_outputs() -> dict:
+    # G_u = A_u exp(-lambda sigma): lambda = ln(|A_u|/eps) makes |G_u| = eps when sigma = 1 (after T);
+    # for |A_u| <= e*eps, lambda = 1 keeps G continuous and below eps after T.
+    return {
+        "lam_v": "max(log(max(abs(A_v), eps)/eps), 1)",
+        "lam_w": "max(log(max(abs(A_w), eps)/eps), 1)",
+        "G_v": "A_v*exp(-lam_v*sig)",
+        "G_w": "A_w*exp(-lam_w*sig)",
+    }
+
+
+def _control_outputs(theta_d: str, distance: str, field: list[ca.SX], rates: dict, T: str) -> dict:
+    """The one control law (eqs. 9-12, 14) and the exact derivatives of v and w."""
+    F0, F1, F0d, F1d, F0dd, F1dd = field
+    out = {
+        "theta_d": theta_d,
+        "theta_e": "atan2(sin(theta_d - th), cos(theta_d - th))",
+        "v_nom": f"vmax*exp(-Kv/{distance})*cos(theta_e)",
+        **_adaptive_outputs(),
+        "v": "v_nom + G_v",
+        "xd": "v*cos(th)",
+        "yd": "v*sin(th)",
+        **rates["first"],
+        "F0": F0, "F1": F1, "F0d": F0d, "F1d": F1d,
+        "dtheta_d": "(F0*F1d - F1*F0d)/(F0**2 + F1**2)",
+        "w_nom": "dtheta_d + Kp*theta_e",
+        "w": "w_nom + G_w",
+        "T": T,
+        "dG_v": "-lam_v*G_v/T",
+        "dG_w": "-lam_w*G_w/T",
+        "dtheta_e": "dtheta_d - w",
+        "dv": f"vmax*exp(-Kv/{distance})*(Kv*dd/{distance}**2*cos(theta_e) - sin(theta_e)*dtheta_e) + dG_v",
+        "xdd": "dv*cos(th) - v*sin(th)*w",
+        "ydd": "dv*sin(th) + v*cos(th)*w",
+        **rates["second"],
+        "F0dd": F0dd, "F1dd": F1dd,
+        "ddtheta_d": "((F0*F1dd - F1*F0dd)*(F0**2 + F1**2) - (F0*F1d - F1*F0d)*2*(F0*F0d + F1*F1d))"
+                     "/(F0**2 + F1**2)**2",
+        "dw": "ddtheta_d + Kp*dtheta_e + dG_w",
+        "V": "0.5*theta_e**2",
+        "dT": "hypot(xT - x, yT - y)",
+    }
+    return out
+
+
+def _flow(extra: dict | None = None) -> dict:
+    flow = {"x": "xd", "y": "yd", "th": "w", "sig": "1/T", "I_v": "abs(dv)", "I_w": "abs(dw)", "L": "abs(v)"}
+    flow.update(extra or {})
+    return flow
+
+
+def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hybrid.Automaton:
+    """The navigation automaton for a scenario; ``adaptive`` and ``safety`` switch the
+    adaptive function and the safety mode.  The structure depends only on the number of
+    obstacles and the options, so scenarios of the same size share compiled functions."""
+    p = scenario.params
+    obstacles = scenario.obstacles
+    sensor = math.isfinite(p.sensor)
+    field_exprs, _ = _field(p.field)
+    geometry = _obstacle_outputs(sensor)
+
+    attraction_rates = {
+        "first": {"dd": "-((xT - x)*xd + (yT - y)*yd)/hypot(xT - x, yT - y)"},
+        "second": {},
+    }
+    attraction_outputs = {**geometry, **_control_outputs("atan2(yT - y, xT - x)", "hypot(xT - x, yT - y)",
+                                                          _target_direction(), attraction_rates, "Tmax")}
+
+    def avoid_outputs(repulsive: bool) -> dict:
+        own = {
+            "ho": "cx[i]", "ko": "cy[i]", "hd": "ovx[i]", "kd": "ovy[i]", "Om": "oOm[i]",
+            "c_i": "cos(Om)", "s_i": "sin(Om)", "AIi": "oA[i] + RR + margin", "BIi": "oB[i] + RR + margin",
+            "xe": "c_i*(x - ho) + s_i*(y - ko)",
+            "ye": "-s_i*(x - ho) + c_i*(y - ko)",
+            "d": "hypot(x - ho, y - ko)",
+            "a": "AIi - xi + grow",
+            "b": "BIi - xi + grow",
+            "ad": "rho_g" if repulsive else "0",
+            "m": "dir",
+            # Distance from the centre to the influence ellipse along the ray to the robot.
+            "DOE": "d/sqrt((xe/AIi)**2 + (ye/BIi)**2)",
+        }
+        safety_T = "max(eps, min(Tmax, Tmax*(1 + (d - DOE)/(p*margin))))" if safety else "Tmax"
+        rates = {
+            "first": {"xed": "c_i*(xd - hd) + s_i*(yd - kd)", "yed": "-s_i*(xd - hd) + c_i*(yd - kd)",
+                      "dd": "((x - ho)*(xd - hd) + (y - ko)*(yd - kd))/d"},
+            "second": {"xedd": "c_i*xdd + s_i*ydd", "yedd": "-s_i*xdd + c_i*ydd"},
+        }
+        return {**geometry, **own, **_control_outputs("atan2(F1, F0) + Om", "d", field_exprs, rates, safety_T)}
+
+    modes = [
+        hybrid.Mode(ATTRACTION, _flow(), outputs=attraction_outputs),
+        hybrid.Mode(APPROACH, _flow(), outputs=avoid_outputs(False)),
+        hybrid.Mode(DEPART, _flow({"grow": "rho_g"}), outputs=avoid_outputs(True)),
+        hybrid.Mode(REACHED, {}, terminal=True),
+    ]
+
+    event = {"v_pre": "v", "w_pre": "w", "adapt": "1"}  # every adaptation event (paper, §III-E)
+    chosen = "seg[j] <= 1 and abs(nearest - j) < 0.5 and Dmin < 1e5"
+    transitions = []
+    for mode in (ATTRACTION, APPROACH, DEPART):
+        transitions.append(hybrid.Transition(mode, REACHED, "dT <= RT", priority=5, label="target reached"))
+        # The parameter-adaptation block, at the instant of the event, in the new mode.
+        transitions.append(hybrid.Transition(
+            mode, mode, "abs(adapt - 1) < 0.5", priority=4, label="adapt v",
+            reset={"A_v": "v_pre - v_nom" if adaptive else "0", "A_w": "0", "sig": "0", "adapt": "2",
+                   "I_v": "I_v + abs(v_nom + " + ("(v_pre - v_nom)" if adaptive else "0") + " - v_pre)"}))
+        transitions.append(hybrid.Transition(
+            mode, mode, "abs(adapt - 2) < 0.5", priority=4, label="adapt w",
+            reset={"A_w": "w_pre - w" if adaptive else "0", "adapt": "0",
+                   "I_w": "I_w + abs(w + " + ("(w_pre - w)" if adaptive else "0") + " - w_pre)"}))
+    transitions.append(hybrid.Transition(
+        ATTRACTION, APPROACH, chosen, priority=2, label="avoid obstacle j", foreach={"j": "oh"},
+        reset={**event, "i": "j", "dir": "1 if yO[j] >= 0 else -1", "grow": "0"}))
+    for mode in (APPROACH, DEPART):
+        transitions.append(hybrid.Transition(
+            mode, APPROACH, chosen + " and abs(i - j) > 0.5", priority=2, label="switch to obstacle j",
+            foreach={"j": "oh"}, reset={**event, "i": "j", "grow": "0"}))
+        transitions.append(hybrid.Transition(mode, ATTRACTION, "Dmin >= 1e5", priority=3,
+                                             label="no constrained obstacle", reset=dict(event)))
+    transitions.append(hybrid.Transition(APPROACH, DEPART, "xO[i] > 0", priority=1, label="obstacle passed",
+                                         reset={**event, "grow": "0"}))
+
+    params = {
+        "xT": scenario.target[0], "yT": scenario.target[1], "RT": p.R_T, "RR": p.R_R, "margin": p.margin,
+        "vmax": p.v_max, "Kv": p.K_v, "Kp": p.K_p, "Tmax": p.T_max, "eps": p.eps, "p": p.p, "xi": p.xi,
+        "rho_g": p.rho_g,
+        "oh": [o.h for o in obstacles], "ok": [o.k for o in obstacles], "oA": [o.A for o in obstacles],
+        "oB": [o.B for o in obstacles], "oOm": [o.omega for o in obstacles], "ovx": [o.vx for o in obstacles],
+        "ovy": [o.vy for o in obstacles],
+    }
+    if sensor:
+        params["sensor"] = p.sensor
+    x0, y0, th0 = scenario.start
+    state = {s: 0.0 for s in STATES}
+    state.update({"x": x0, "y": y0, "th": th0})
+    state.update({"i": 0, "dir": 1, "adapt": 0})
+    options = ("adaptive" if adaptive else "no adaptive function") + (", safety mode" if safety else ", no safety mode")
+    return hybrid.Automaton(
+        name=f"navigation_{len(obstacles)}",
+        description=f"Reactive navigation among {len(obstacles)} elliptic obstacles ({options}, {p.field} field).",
+        states=STATES, discrete=DISCRETE, params=params, modes=modes, transitions=transitions,
+        initial={"mode": ATTRACTION, "state": state})

@@ -1,0 +1,88 @@
+"""Running one scenario: the automaton, simulated, and its outcome and indicators."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+import hybrid
+
+from .geometry import obstacle_distance
+from .model import ADAPT_LABELS, REACHED, build
+from .scenario import Scenario
+
+SOLVER = {"method": "LSODA", "rtol": 1e-7, "atol": 1e-9}
+
+
+@dataclass
+class NavigationResult:
+    """The outcome of one run (docs/navigation.md, section 7)."""
+
+    outcome: str                 # "reached", "collided", "timeout" or "stuck"
+    reached: bool
+    collided: bool
+    time_to_target: float        # NaN unless reached
+    I_v: float                   # total variation of v over [0, T_T]: flow integral + jumps
+    I_w: float
+    min_clearance: float         # min over the run and the obstacles of distance - R_R
+    path_length: float
+    switches: int                # adaptation events (controller, obstacle or phase changes)
+    negative_v_fraction: float   # share of the time with v < 0
+    termination: str
+    message: str
+    trajectory: hybrid.HybridTrajectory = field(repr=False)
+
+    def row(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "trajectory"}
+
+
+def clearance(scenario: Scenario, traj: hybrid.HybridTrajectory, spacing: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """(t, clearance) along the dense trajectory (samples at most ``spacing`` apart): the
+    exact distance from the robot's centre to the nearest obstacle boundary minus R_R
+    (negative: a collision)."""
+    t, _, _, x = traj.resample(spacing)
+    if not scenario.obstacles:
+        return t, np.full(len(t), np.inf)
+    names = traj.state_names
+    px, py = x[:, names.index("x")], x[:, names.index("y")]
+    distances = np.min([obstacle_distance(o, px, py, t) for o in scenario.obstacles], axis=0)
+    return t, distances - scenario.params.R_R
+
+
+def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final: float = 200.0,
+        **solver: Any) -> NavigationResult:
+    """Build, simulate and measure one scenario."""
+    model = build(scenario, adaptive=adaptive, safety=safety)
+    options = {**SOLVER, **solver}
+    try:
+        traj = hybrid.simulate(model, t_final, dense_output=True, **options)
+    except hybrid.SimulationError as exc:
+        traj = exc.trajectory
+        traj.termination, traj.message = "error", str(exc)
+    reached = traj.final_mode == REACHED
+    end = traj.final_state
+    switches = sum(1 for jp in traj.jumps if jp.label not in ADAPT_LABELS and jp.target != REACHED)
+    t_samples, clear = clearance(scenario, traj)
+    min_clearance = float(np.min(clear)) if len(clear) else math.inf
+    collided = min_clearance < 0
+    v = traj.output("v")
+    flowing = np.isfinite(v)
+    dt = np.diff(traj.t)
+    neg = float(np.sum(dt[(v[:-1] < 0) & flowing[:-1]]) / traj.t[-1]) if traj.t[-1] > 0 else 0.0
+    if collided:
+        outcome = "collided"
+    elif reached:
+        outcome = "reached"
+    elif traj.termination == "t_final":
+        outcome = "timeout"
+    else:
+        outcome = "stuck"
+    return NavigationResult(
+        outcome=outcome, reached=reached, collided=collided,
+        time_to_target=float(traj.t[-1]) if reached else math.nan,
+        I_v=float(end["I_v"]), I_w=float(end["I_w"]), min_clearance=min_clearance,
+        path_length=float(end["L"]), switches=switches, negative_v_fraction=neg,
+        termination=traj.termination, message=traj.message, trajectory=traj)
