@@ -13,9 +13,9 @@ from .expr import symbols
 from .graph import draw, to_dot
 from .io import dump, dumps, load
 from .model import Automaton, Mode, Transition, from_dict
-from .simulate import simulate
+from .simulate import evaluate, simulate
 from .trajectory import HybridTrajectory, Jump
 
 __all__ = ["Automaton", "Mode", "Transition", "HybridTrajectory", "Jump", "ModelError", "SimulationError",
-           "simulate", "load", "dump", "dumps", "from_dict", "to_dot", "draw", "symbols"]
+           "simulate", "evaluate", "load", "dump", "dumps", "from_dict", "to_dot", "draw", "symbols"]
 __version__ = "0.1.0"

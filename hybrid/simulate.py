@@ -671,3 +671,29 @@ class _Run:
                     disarmed is not None and rt.guard_holds(disarmed, after)) else []
                 return t_c, y_c, None, ("jump" if enabled else "blocked"), enabled or None
         return None
+
+
+def evaluate(automaton: Automaton, mode: str, state: Mapping[str, float], t: float = 0.0,
+             params: Mapping[str, Any] | None = None) -> dict[str, float]:
+    """The outputs of ``mode`` at one state and time, as name -> value.
+
+    >>> from models import sampled_data
+    >>> m = sampled_data.build()
+    >>> evaluate(m, "hold", {"x": -2.0, "u": 0.0, "tau": 0.0})["error"]
+    2.0
+    """
+    comp = compiled(automaton)
+    info = comp.analysis.modes.get(mode)
+    if info is None:
+        raise ModelError(f"evaluate: mode '{mode}' does not exist")
+    values = dict(automaton.initial["state"])
+    unknown = set(state) - set(values)
+    if unknown:
+        raise ModelError(f"evaluate: unknown state(s) {', '.join(sorted(unknown))}")
+    values.update({k: float(v) for k, v in state.items()})
+    z = np.zeros(comp.analysis.z.shape[0])
+    z[0] = t
+    z[1:1 + len(values)] = [values[s] for s in automaton.all_states]
+    z[1 + len(values):] = parameter_vector(automaton, comp.analysis, dict(params or {}))
+    out = Evaluator(comp.outputs[mode], z)()
+    return dict(zip(info.outputs, map(float, out)))

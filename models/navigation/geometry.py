@@ -26,6 +26,8 @@ def ellipse_distance(u: np.ndarray, v: np.ndarray, a: float, b: float) -> np.nda
     points at once by scipy's elementwise root finder."""
     u = np.abs(np.asarray(u, dtype=float))
     v = np.abs(np.asarray(v, dtype=float))
+    if a - b <= 1e-12 * a:
+        return np.hypot(u, v) - a  # a circle
     inside = (u / a) ** 2 + (v / b) ** 2 < 1.0
     out = np.empty_like(u)
     general = v > 1e-12 * b
