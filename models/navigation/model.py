@@ -74,9 +74,12 @@ def _family(value: str) -> dict:
     return {"foreach": {"k": "oh"}, "value": value}
 
 
-def _obstacle_outputs(sensor: bool) -> dict:
+def _obstacle_outputs(sensor: bool, avoiding: bool) -> dict:
     """Per-obstacle geometry (output families over k) and the choice of the
-    obstacle to avoid (Algorithm 1): the closest constrained one."""
+    obstacle to avoid (Algorithm 1): the closest constrained one.  An obstacle
+    becomes constrained when seg <= 1 - hyst and, once avoided, stays so until
+    seg > 1: without that band a segment grazing an influence ellipse makes the
+    choice flip at one instant, a Zeno chattering (docs/navigation.md)."""
     out = {
         "cx": _family("oh[k] + ovx[k]*t"),
         "cy": _family("ok[k] + ovy[k]*t"),
@@ -100,7 +103,14 @@ def _obstacle_outputs(sensor: bool) -> dict:
         "yO": _family("((y - cy[k])*(xT - cx[k]) - (x - cx[k])*(yT - cy[k]))/hypot(xT - cx[k], yT - cy[k])"),
     }
     perceived = " and D[k]*(1 - 1/sqrt(px[k]**2 + py[k]**2)) <= sensor" if sensor else ""
-    out["cand"] = _family(f"D[k] if seg[k] <= 1{perceived} else {BIG!r}")
+    if avoiding:
+        # The avoided obstacle i keeps its place until another is closer by hyst_d: without
+        # it, a robot equidistant from two overlapping obstacles slides along their bisector,
+        # switching at every instant (Filippov sliding: Zeno chattering).
+        engage, distance = "1 - (0 if abs(k - i) < 0.5 else hyst)", "D[k] + (0 if abs(k - i) < 0.5 else hyst_d)"
+    else:
+        engage, distance = "1 - hyst", "D[k]"
+    out["cand"] = _family(f"{distance} if seg[k] <= {engage}{perceived} else {BIG!r}")
     out["Dmin"] = f"min(cand, {BIG!r})"
     out["nearest"] = "argmin(cand)"
     return out
@@ -165,13 +175,12 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hyb
     obstacles = scenario.obstacles
     sensor = math.isfinite(p.sensor)
     field_exprs, _ = _field(p.field)
-    geometry = _obstacle_outputs(sensor)
 
     attraction_rates = {
         "first": {"dd": "-((xT - x)*xd + (yT - y)*yd)/hypot(xT - x, yT - y)"},
         "second": {},
     }
-    attraction_outputs = {**geometry, **_control_outputs("atan2(yT - y, xT - x)", "hypot(xT - x, yT - y)",
+    attraction_outputs = {**_obstacle_outputs(sensor, False), **_control_outputs("atan2(yT - y, xT - x)", "hypot(xT - x, yT - y)",
                                                           _target_direction(), attraction_rates, "Tmax")}
 
     def avoid_outputs(repulsive: bool) -> dict:
@@ -194,7 +203,8 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hyb
                       "dd": "((x - ho)*(xd - hd) + (y - ko)*(yd - kd))/d"},
             "second": {"xedd": "c_i*xdd + s_i*ydd", "yedd": "-s_i*xdd + c_i*ydd"},
         }
-        return {**geometry, **own, **_control_outputs("atan2(F1, F0) + Om", "d", field_exprs, rates, safety_T)}
+        return {**_obstacle_outputs(sensor, True), **own,
+                **_control_outputs("atan2(F1, F0) + Om", "d", field_exprs, rates, safety_T)}
 
     modes = [
         hybrid.Mode(ATTRACTION, _flow(), outputs=attraction_outputs),
@@ -204,7 +214,7 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hyb
     ]
 
     event = {"v_pre": "v", "w_pre": "w", "adapt": "1"}  # every adaptation event (paper, §III-E)
-    chosen = "seg[j] <= 1 and abs(nearest - j) < 0.5 and Dmin < 1e5"
+    chosen = "seg[j] <= 1 - hyst and abs(nearest - j) < 0.5 and Dmin < 1e5"
     transitions = []
     for mode in (ATTRACTION, APPROACH, DEPART):
         transitions.append(hybrid.Transition(mode, REACHED, "dT <= RT", priority=5, label="target reached"))
@@ -232,7 +242,7 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hyb
     params = {
         "xT": scenario.target[0], "yT": scenario.target[1], "RT": p.R_T, "RR": p.R_R, "margin": p.margin,
         "vmax": p.v_max, "Kv": p.K_v, "Kp": p.K_p, "Tmax": p.T_max, "eps": p.eps, "p": p.p, "xi": p.xi,
-        "rho_g": p.rho_g,
+        "rho_g": p.rho_g, "hyst": p.hysteresis, "hyst_d": p.switch_distance,
         "oh": [o.h for o in obstacles], "ok": [o.k for o in obstacles], "oA": [o.A for o in obstacles],
         "oB": [o.B for o in obstacles], "oOm": [o.omega for o in obstacles], "ovx": [o.vx for o in obstacles],
         "ovy": [o.vy for o in obstacles],

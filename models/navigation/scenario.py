@@ -63,6 +63,8 @@ class Params:
     xi: float = 0.1           # attractive orbit = influence ellipse shrunk by xi, m
     rho_g: float = 0.3        # orbit growth rate in the repulsive phase, m/s
     sensor: float = math.inf  # sensor range (inf: every obstacle is perceived)
+    hysteresis: float = 0.01  # constrained at seg <= 1 - hysteresis, released at seg > 1 (our choice)
+    switch_distance: float = 0.05  # another obstacle must be closer by this to take over, m (our choice)
     field: str = "scaled"     # limit-cycle field: "scaled" (default) or "printed" (eq. 7-8 as printed)
 
     def __post_init__(self) -> None:

@@ -1,0 +1,187 @@
+"""The statistical study: many random environments, each run with and without the
+adaptive function, on all cores, seeded, streamed to disk as runs finish.
+
+    python -m models.navigation.campaign --runs 1000 --obstacles 10 --out results/study
+
+>>> rows = campaign(2, n_obstacles=3, seed=0, workers=1, progress=False)
+>>> sorted({(r["run"], r["adaptive"]) for r in rows})
+[(0, False), (0, True), (1, False), (1, True)]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from .run import run
+from .scenario import random_scenario
+
+FIELDS = ["run", "seed", "n_obstacles", "adaptive", "safety", "outcome", "reached", "collided", "time_to_target",
+          "I_v", "I_w", "min_clearance", "path_length", "switches", "negative_v_fraction", "termination"]
+
+
+def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float) -> list[dict[str, Any]]:
+    """One environment (seed), run with and without the adaptive function."""
+    scenario = random_scenario(n_obstacles, seed)
+    rows = []
+    for adaptive in (True, False):
+        result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final)
+        row = {k: v for k, v in result.row().items() if k in FIELDS}
+        row.update(seed=seed, n_obstacles=n_obstacles, adaptive=adaptive, safety=safety)
+        rows.append(row)
+    return rows
+
+
+def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | None = None, safety: bool = True,
+             t_final: float = 200.0, out: str | Path | None = None, progress: bool = True) -> list[dict[str, Any]]:
+    """Run k uses the environment of seed ``seed + k``.  Rows come back sorted by
+    (run, adaptive), so the result does not depend on ``workers`` (default: all cores).
+    With ``out``, every finished run is appended to ``out`` (CSV) at once."""
+    workers = workers or os.cpu_count() or 1
+    rows: list[dict[str, Any]] = []
+    writer = None
+    handle = None
+    if out is not None:
+        path = Path(out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle = path.open("w", newline="")
+        writer = csv.DictWriter(handle, fieldnames=FIELDS)
+        writer.writeheader()
+    bar = tqdm(total=n_runs, desc=f"{n_obstacles} obstacles, safety {'on' if safety else 'off'}", unit="env",
+               disable=not progress)
+
+    def finished(run_index: int, pair: list[dict[str, Any]]) -> None:
+        for row in pair:
+            row["run"] = run_index
+            rows.append(row)
+            if writer is not None:
+                writer.writerow(row)
+        if handle is not None:
+            handle.flush()
+        bar.update(1)
+
+    try:
+        if workers == 1:
+            for k in range(n_runs):
+                finished(k, run_pair(seed + k, n_obstacles, safety, t_final))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {pool.submit(run_pair, seed + k, n_obstacles, safety, t_final): k for k in range(n_runs)}
+                for future in as_completed(futures):
+                    finished(futures[future], future.result())
+    finally:
+        bar.close()
+        if handle is not None:
+            handle.close()
+    rows.sort(key=lambda r: (r["run"], not r["adaptive"]))
+    return rows
+
+
+def _mean_ci(values: np.ndarray) -> tuple[float, float, float]:
+    n = len(values)
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(np.mean(values))
+    half = 1.96 * float(np.std(values, ddof=1)) / math.sqrt(n) if n > 1 else math.nan
+    return mean, mean - half, mean + half
+
+
+def summarize(rows: list[dict[str, Any]], bootstrap: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """The study's table: per variant (with / without AF) success, collisions, means; and
+    the smoothness gains 1 - I_AF / I_noAF over the environments where both runs reached
+    the target, as the mean of per-run gains and as the ratio of means, with 95 % CIs
+    (normal for the mean, a seeded bootstrap for the ratio of means)."""
+    table: dict[str, Any] = {}
+    for adaptive in (True, False):
+        sel = [r for r in rows if r["adaptive"] == adaptive]
+        key = "with_af" if adaptive else "without_af"
+        reached = [r for r in sel if r["reached"] and not r["collided"]]
+        table[key] = {
+            "runs": len(sel),
+            "success_rate": len(reached) / len(sel) if sel else math.nan,
+            "collisions": sum(1 for r in sel if r["collided"]),
+            "timeouts": sum(1 for r in sel if r["outcome"] == "timeout"),
+            "stuck": sum(1 for r in sel if r["outcome"] == "stuck"),
+            "mean_time_to_target": float(np.mean([r["time_to_target"] for r in sel if r["reached"]]))
+            if any(r["reached"] for r in sel) else math.nan,
+            "mean_I_v": float(np.mean([r["I_v"] for r in reached])) if reached else math.nan,
+            "mean_I_w": float(np.mean([r["I_w"] for r in reached])) if reached else math.nan,
+            "mean_switches": float(np.mean([r["switches"] for r in sel])) if sel else math.nan,
+        }
+    pairs: dict[int, dict[bool, dict[str, Any]]] = {}
+    for r in rows:
+        pairs.setdefault(r["run"], {})[r["adaptive"]] = r
+    both = [p for p in pairs.values() if len(p) == 2 and all(p[a]["reached"] and not p[a]["collided"] for a in p)]
+    table["paired_runs"] = len(both)
+    rng = np.random.default_rng(seed)
+    for name in ("I_v", "I_w"):
+        with_af = np.array([p[True][name] for p in both])
+        without = np.array([p[False][name] for p in both])
+        valid = without > 0
+        per_run = 1.0 - with_af[valid] / without[valid]
+        mean, low, high = _mean_ci(per_run)
+        if len(both):
+            ratio = 1.0 - with_af.mean() / without.mean()
+            idx = rng.integers(0, len(both), size=(bootstrap, len(both)))
+            boot = 1.0 - with_af[idx].mean(axis=1) / without[idx].mean(axis=1)
+            ratio_ci = (float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5)))
+        else:
+            ratio, ratio_ci = math.nan, (math.nan, math.nan)
+        table[f"gain_{name}"] = {"mean_of_per_run_gains": mean, "ci95": (low, high),
+                                 "ratio_of_means": float(ratio), "ratio_ci95": ratio_ci}
+    return table
+
+
+def format_table(table: dict[str, Any]) -> str:
+    a, b = table["with_af"], table["without_af"]
+    lines = [f"{'':28}{'with AF':>12}{'without AF':>12}"]
+    for key, label, fmt in (("runs", "runs", "{:.0f}"), ("success_rate", "success rate", "{:.3f}"),
+                            ("collisions", "collisions", "{:.0f}"), ("timeouts", "timeouts", "{:.0f}"),
+                            ("stuck", "stuck (Zeno/blocked)", "{:.0f}"),
+                            ("mean_time_to_target", "mean time to target [s]", "{:.2f}"),
+                            ("mean_I_v", "mean I_v", "{:.4f}"), ("mean_I_w", "mean I_w", "{:.4f}"),
+                            ("mean_switches", "mean switches", "{:.2f}")):
+        lines.append(f"{label:28}{fmt.format(a[key]):>12}{fmt.format(b[key]):>12}")
+    lines.append(f"paired runs (both reached): {table['paired_runs']}")
+    for name in ("I_v", "I_w"):
+        g = table[f"gain_{name}"]
+        lines.append(f"gain {name}: mean of per-run gains {100 * g['mean_of_per_run_gains']:.1f} % "
+                     f"(95 % CI {100 * g['ci95'][0]:.1f} to {100 * g['ci95'][1]:.1f}); ratio of means "
+                     f"{100 * g['ratio_of_means']:.1f} % (95 % CI {100 * g['ratio_ci95'][0]:.1f} to "
+                     f"{100 * g['ratio_ci95'][1]:.1f})")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="The navigation statistical study.")
+    parser.add_argument("--runs", type=int, default=1000)
+    parser.add_argument("--obstacles", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--t-final", type=float, default=200.0)
+    parser.add_argument("--no-safety", action="store_true")
+    parser.add_argument("--out", default="results/study", help="prefix of the .csv and .json outputs")
+    args = parser.parse_args(argv)
+    safety = not args.no_safety
+    prefix = Path(args.out)
+    rows = campaign(args.runs, args.obstacles, args.seed, args.workers, safety, args.t_final,
+                    out=prefix.with_suffix(".csv"))
+    table = summarize(rows)
+    text = format_table(table)
+    print(text)
+    prefix.with_suffix(".json").write_text(json.dumps({"runs": args.runs, "obstacles": args.obstacles,
+                                                       "seed": args.seed, "safety": safety, "table": table},
+                                                      indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
