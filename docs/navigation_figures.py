@@ -1,0 +1,192 @@
+"""Regenerate the navigation figures of docs/navigation.md (the paper's Figs. 4-7).
+
+    python docs/navigation_figures.py [--out docs/figures]
+
+Scenes are chosen by deterministic searches over ``random_scenario`` seeds, described
+in docs/navigation.md; the Fig. 6 scene is read from models/navigation/fig6_scenario.json,
+which ``python docs/navigation_figures.py --search-fig6`` rewrites.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from models.navigation import Scenario, clearance, random_scenario, run  # noqa: E402
+from models.navigation.model import ADAPT_LABELS, APPROACH  # noqa: E402
+from models.navigation.plots import draw_run  # noqa: E402
+
+FIG6 = Path(__file__).resolve().parent.parent / "models" / "navigation" / "fig6_scenario.json"
+
+
+def directions(result) -> set[float]:
+    return {jp.post["dir"] for jp in result.trajectory.jumps
+            if jp.target == APPROACH and jp.source == "attraction" and jp.label not in ADAPT_LABELS}
+
+
+def seed_with_direction(n_obstacles: int, direction: float, min_switches: int = 2) -> int:
+    """The first seed whose run reaches the target and avoids in the given direction
+    (+1 clockwise, -1 counter-clockwise; the direction is kept over one avoidance episode,
+    and most runs have a single one)."""
+    for seed in range(500):
+        result = run(random_scenario(n_obstacles, seed))
+        if result.outcome == "reached" and result.switches >= min_switches and directions(result) == {direction}:
+            return seed
+    raise RuntimeError("no seed found")
+
+
+def fig4(out: Path) -> dict:
+    seeds = {3: seed_with_direction(3, 1.0, 3), 10: seed_with_direction(10, -1.0, 6)}
+    names = {3: "clockwise", 10: "counter-clockwise"}
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.5))
+    for ax, (n, seed) in zip(axes, seeds.items()):
+        scenario = random_scenario(n, seed)
+        draw_run(ax, scenario, run(scenario))
+        ax.set_title(f"seed {seed}, {names[n]} avoidance: " + ax.get_title(), fontsize=9)
+    fig.suptitle("Fig. 4: paths coloured by mode; dashed: the limit-cycle track planned when each obstacle "
+                 "is first avoided")
+    fig.tight_layout()
+    fig.savefig(out / "nav_fig4_paths.png", dpi=100)
+    plt.close(fig)
+    return seeds
+
+
+def resampled_outputs(scenario: Scenario, result, adaptive: bool, safety: bool, names: list[str]):
+    import hybrid
+
+    from models.navigation import build
+
+    model = build(scenario, adaptive=adaptive, safety=safety)
+    t, _, modes, x = result.trajectory.resample(0.02)
+    names_x = result.trajectory.state_names
+    out = {n: np.full(len(t), np.nan) for n in names}
+    for k in range(len(t)):
+        if modes[k] == "target_reached":
+            continue
+        values = hybrid.evaluate(model, str(modes[k]), dict(zip(names_x, x[k])), t=t[k])
+        for n in names:
+            out[n][k] = values[n]
+    return t, out
+
+
+def fig5(out: Path, seed: int) -> None:
+    scenario = random_scenario(10, seed)
+    fig, axes = plt.subplots(3, 2, figsize=(12, 8), sharex=True)
+    for col, adaptive in enumerate((False, True)):
+        result = run(scenario, adaptive=adaptive)
+        t, values = resampled_outputs(scenario, result, adaptive, True, ["v", "w", "G_v", "G_w"])
+        label = "with AF" if adaptive else "without AF"
+        axes[0, col].plot(t, values["v"], lw=1)
+        axes[0, col].set_ylabel("v [m/s]")
+        axes[0, col].set_title(f"{label}: I_v = {result.I_v:.3f}, I_w = {result.I_w:.3f}")
+        axes[1, col].plot(t, values["w"], lw=1, color="C1")
+        axes[1, col].set_ylabel("w [rad/s]")
+        axes[2, col].plot(t, values["G_v"], lw=1, label="G_v")
+        axes[2, col].plot(t, values["G_w"], lw=1, label="G_w")
+        axes[2, col].set_ylabel("adaptive functions")
+        axes[2, col].set_xlabel("t [s]")
+        axes[2, col].legend(fontsize=8)
+        for jp in result.trajectory.jumps:
+            if jp.label not in ADAPT_LABELS:
+                for ax in axes[:, col]:
+                    ax.axvline(jp.t, color="0.8", lw=0.6, zorder=0)
+    fig.suptitle(f"Fig. 5: v and w without (left) and with (right) the adaptive function; "
+                 f"10 obstacles, seed {seed}; grey lines: switches")
+    fig.tight_layout()
+    fig.savefig(out / "nav_fig5_controls.png", dpi=100)
+    plt.close(fig)
+
+
+def search_fig6(max_seed: int = 400, n_obstacles: int = 10) -> dict:
+    """The first seed whose run collides without the safety mode and not with it."""
+    for seed in tqdm(range(max_seed), desc="searching Fig. 6 scene"):
+        scenario = random_scenario(n_obstacles, seed)
+        off = run(scenario, safety=False)
+        if not off.collided:
+            continue
+        on = run(scenario, safety=True)
+        if not on.collided and on.reached:
+            found = {"seed": seed, "n_obstacles": n_obstacles, "clearance_without_safety": off.min_clearance,
+                     "clearance_with_safety": on.min_clearance, "scenario": scenario.to_dict(),
+                     "how": "first random_scenario seed (from 0) colliding without the safety mode and "
+                            "reaching the target without collision with it (docs/navigation_figures.py)"}
+            FIG6.write_text(json.dumps(found, indent=2) + "\n")
+            return found
+    raise RuntimeError("no Fig. 6 scene found")
+
+
+def fig6_and_7(out: Path) -> dict:
+    found = json.loads(FIG6.read_text())
+    scenario = Scenario.from_dict(found["scenario"])
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.5))
+    results = {}
+    for ax, safety in zip(axes, (False, True)):
+        result = run(scenario, safety=safety)
+        results[safety] = result
+        draw_run(ax, scenario, result, planned=False)
+        ax.set_title(("with" if safety else "without") + " safety mode: " + ax.get_title(), fontsize=9)
+        t, clear = clearance(scenario, result.trajectory)
+        where = result.trajectory.at(t[int(np.argmin(clear))])
+        ax.add_patch(plt.Circle((where["x"], where["y"]), scenario.params.R_R, fill=False, color="r", lw=1.5,
+                                zorder=6, label="robot at its closest approach"))
+        if not safety:
+            window = (where["x"] - 2.5, where["x"] + 2.5, where["y"] - 2.5, where["y"] + 2.5)
+    for ax in axes:
+        ax.set_xlim(window[0], window[1])
+        ax.set_ylim(window[2], window[3])
+    fig.suptitle(f"Fig. 6: seed {found['seed']}, without and with the safety mode (zoom on the closest approach; "
+                 "grey: bodies, dotted: influence ellipses)")
+    fig.tight_layout()
+    fig.savefig(out / "nav_fig6_safety.png", dpi=100)
+    plt.close(fig)
+
+    result = results[True]
+    t, values = resampled_outputs(scenario, result, True, True, ["G_v", "G_w", "T", "V"])
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
+    axes[0].plot(t, values["G_v"], label="G_v")
+    axes[0].plot(t, values["G_w"], label="G_w")
+    axes[0].set_ylabel("adaptive functions")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(t, values["T"], color="C2")
+    axes[1].set_ylabel("T(d) [s]")
+    axes[2].plot(t, values["V"], color="C3")
+    axes[2].set_ylabel("V = θ_e²/2")
+    axes[2].set_xlabel("t [s]")
+    for jp in result.trajectory.jumps:
+        if jp.label not in ADAPT_LABELS:
+            for ax in axes:
+                ax.axvline(jp.t, color="0.8", lw=0.6, zorder=0)
+    fig.suptitle("Fig. 7: adaptive functions with the safety mode, T(d), and the Lyapunov function")
+    fig.tight_layout()
+    fig.savefig(out / "nav_fig7_adaptive.png", dpi=100)
+    plt.close(fig)
+    return found
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", default=str(Path(__file__).parent / "figures"))
+    parser.add_argument("--search-fig6", action="store_true", help="search the Fig. 6 scene again")
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.search_fig6 or not FIG6.exists():
+        print("Fig. 6 scene:", {k: v for k, v in search_fig6().items() if k != "scenario"})
+    seeds = fig4(out)
+    print("Fig. 4 seeds:", seeds)
+    fig5(out, seeds[10])
+    found = fig6_and_7(out)
+    print("Fig. 6/7 seed:", found["seed"])
+    print(f"figures written to {out}")
+
+
+if __name__ == "__main__":
+    main()
