@@ -1,0 +1,63 @@
+"""Navigation benchmarks (docs/navigation.md, "Performance").
+
+    python benchmarks/navigation.py                # one 10-obstacle run, and 1 / 10 / 100 obstacles
+    python benchmarks/navigation.py --study        # also the whole study: 2 x 1000 runs on all cores
+
+Medians over seeds; the machine is shared and noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from tqdm import tqdm
+
+from models.navigation import random_scenario, run
+from models.navigation.campaign import campaign, format_table, summarize
+
+
+def timed(fn):
+    start = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - start, out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", type=int, default=21)
+    parser.add_argument("--study", action="store_true")
+    args = parser.parse_args()
+
+    print("one run, 10 obstacles, adaptive function and safety mode on (LSODA, rtol 1e-7)")
+    warm, _ = timed(lambda: run(random_scenario(10, 10_000)))  # builds the CasADi functions once
+    print(f"  first call (parses and compiles the 10-obstacle automaton, then runs): {warm:.2f} s")
+    times = [timed(lambda s=seed: run(random_scenario(10, s)))[0]
+             for seed in tqdm(range(args.seeds), desc="10 obstacles", leave=False)]
+    times.sort()
+    print(f"  median {1e3 * statistics.median(times):.1f} ms over {len(times)} seeds "
+          f"(min {1e3 * times[0]:.1f}, max {1e3 * times[-1]:.1f})\n")
+
+    print(f"{'obstacles':>9} {'first call s':>13} {'median run s':>13} {'median samples':>15} {'ms per 100 samples':>19}")
+    for n in (1, 10, 100):
+        box = (3.0, 17.0) if n <= 10 else (2.0, 18.0)
+        first, _ = timed(lambda: run(random_scenario(n, 10_000, box=box)))
+        rows = []
+        for seed in tqdm(range(5), desc=f"{n} obstacles", leave=False):
+            elapsed, result = timed(lambda s=seed: run(random_scenario(n, s, box=box)))
+            rows.append((elapsed, len(result.trajectory.t)))
+        elapsed = statistics.median(r[0] for r in rows)
+        samples = statistics.median(r[1] for r in rows)
+        per = statistics.median(1e5 * r[0] / r[1] for r in rows)
+        print(f"{n:9d} {first:13.2f} {elapsed:13.3f} {samples:15.0f} {per:19.2f}")
+
+    if args.study:
+        print("\nthe study: 1000 environments x (with, without AF), safety on, all cores")
+        elapsed, rows = timed(lambda: campaign(1000, 10, seed=0))
+        print(f"  {elapsed:.1f} s end to end")
+        print(format_table(summarize(rows)))
+
+
+if __name__ == "__main__":
+    main()
