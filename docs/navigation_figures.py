@@ -180,6 +180,11 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     if args.search_fig6 or not FIG6.exists():
         print("Fig. 6 scene:", {k: v for k, v in search_fig6().items() if k != "scenario"})
+    import hybrid
+
+    from models.navigation import build
+
+    hybrid.draw(build(random_scenario(10, 0)), str(out / "nav_graph.png"))
     seeds = fig4(out)
     print("Fig. 4 seeds:", seeds)
     fig5(out, seeds[10])

@@ -68,35 +68,60 @@ def to_dot(automaton: "Automaton") -> str:
     return "\n".join(lines) + "\n"
 
 
-def draw(automaton: "Automaton", path: str) -> None:
-    """Draw the mode graph to an image with matplotlib (no Graphviz needed)."""
+def draw(automaton: "Automaton", path: str, guards: bool | None = None) -> None:
+    """Draw the mode graph to an image with matplotlib (no Graphviz needed).
+
+    Parallel transitions share one arrow whose label lists them; a transition is
+    shown by its label, or by its guard when it has none (``guards=True`` shows
+    guards always; the default does so for small graphs only)."""
+    import math
+
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
+    from matplotlib.patches import FancyArrowPatch
 
     graph = mode_graph(automaton)
-    fig, ax = plt.subplots(figsize=(max(4.5, 2.5 * len(graph)), 4))
-    pos = nx.circular_layout(graph) if len(graph) > 2 else {n: (k, 0) for k, n in enumerate(graph)}
-    colors = ["#cde" if not graph.nodes[n]["terminal"] else "#dec" for n in graph]
+    n = len(graph)
+    if guards is None:
+        guards = graph.number_of_edges() <= 4
+    size = 4.5 + 2.0 * math.sqrt(n)
+    fig, ax = plt.subplots(figsize=(size + 2, size))
+    if n > 2:
+        pos = nx.circular_layout(graph, scale=1.0)
+    else:
+        pos = {node: (float(k), 0.0) for k, node in enumerate(graph)}
+    centre = (sum(p[0] for p in pos.values()) / n, sum(p[1] for p in pos.values()) / n)
+    colors = ["#cde" if not graph.nodes[v]["terminal"] else "#dec" for v in graph]
     nx.draw_networkx_nodes(graph, pos, ax=ax, node_color=colors, node_size=2600, edgecolors="k")
     nx.draw_networkx_labels(graph, pos, ax=ax, font_size=9)
-    seen: dict[tuple[str, str], int] = {}
+    texts: dict[tuple[str, str], list[str]] = {}
     for u, v, data in graph.edges(data=True):
-        n = seen.get((u, v), 0)
-        seen[(u, v)] = n + 1
+        name = data["label"] or ""
+        if guards or not name:
+            name = (name + "\n" if name else "") + f"[{data['guard']}]"
+        if data["foreach"]:
+            (index, over), = data["foreach"].items()
+            name += f" (for each {index} in {over})"
+        texts.setdefault((u, v), []).append(name)
+    for (u, v), names in texts.items():
         (x0, y0), (x1, y1) = pos[u], pos[v]
-        text = (data["label"] + "\n" if data["label"] else "") + f"[{data['guard']}]"
+        text = "\n".join(names)
         if u == v:
-            # networkx sizes self-loops in screen units, which overflow small figures.
-            from matplotlib.patches import FancyArrowPatch
-
-            grow = 0.08 * n
-            ax.add_patch(FancyArrowPatch((x0 - 0.1, y0 + 0.15), (x0 + 0.1, y0 + 0.15), arrowstyle="-|>",
-                                         mutation_scale=14, connectionstyle=f"arc3,rad={-1.9 - grow}", color="k"))
-            lx, ly = x0, y0 + 0.42 + grow
+            # Self-loops point away from the layout's centre; networkx sizes them in screen
+            # units, which overflow small figures, so they are drawn here.
+            dx, dy = x0 - centre[0], y0 - centre[1]
+            norm = math.hypot(dx, dy) or 1.0
+            ux, uy = (dx / norm, dy / norm) if n > 1 else (0.0, 1.0)
+            px, py = -uy, ux
+            a = (x0 + 0.16 * ux + 0.1 * px, y0 + 0.16 * uy + 0.1 * py)
+            b = (x0 + 0.16 * ux - 0.1 * px, y0 + 0.16 * uy - 0.1 * py)
+            ax.add_patch(FancyArrowPatch(a, b, arrowstyle="-|>", mutation_scale=14,
+                                         connectionstyle="arc3,rad=-1.9", color="k"))
+            lx, ly = x0 + 0.5 * ux, y0 + 0.5 * uy
         else:
-            rad = 0.2 + 0.12 * n
+            rad = 0.2
             nx.draw_networkx_edges(graph, pos, edgelist=[(u, v)], ax=ax, arrows=True, arrowsize=18,
                                    connectionstyle=f"arc3,rad={rad}", node_size=2600)
             # Midpoint of matplotlib's arc3 Bezier curve: chord middle + rad/2 * (dy, -dx).
@@ -107,10 +132,10 @@ def draw(automaton: "Automaton", path: str) -> None:
     ax.set_title(automaton.name)
     xs = [p[0] for p in pos.values()]
     ys = [p[1] for p in pos.values()]
-    ax.set_xlim(min(xs) - 0.6, max(xs) + 0.6)
-    ax.set_ylim(min(ys) - 0.6, max(ys) + 0.7)
+    ax.set_xlim(min(xs) - 0.9, max(xs) + 0.9)
+    ax.set_ylim(min(ys) - 0.8, max(ys) + 0.8)
     ax.set_aspect("equal")
     ax.axis("off")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
