@@ -25,6 +25,7 @@ from models.navigation.model import ADAPT_LABELS, APPROACH  # noqa: E402
 from models.navigation.plots import draw_run  # noqa: E402
 
 FIG6 = Path(__file__).resolve().parent.parent / "models" / "navigation" / "fig6_scenario.json"
+COLLISION = Path(__file__).resolve().parent.parent / "models" / "navigation" / "collision_scene.json"
 
 
 def directions(result) -> set[float]:
@@ -123,6 +124,42 @@ def search_fig6(max_seed: int = 400, n_obstacles: int = 10) -> dict:
     raise RuntimeError("no Fig. 6 scene found")
 
 
+def search_collision() -> dict:
+    """Hypothesis search for a scene where the robot collides WITH the safety mode on,
+    shrunk to a minimal one (derandomized, so the same scene every time)."""
+    from hypothesis import HealthCheck, find, settings
+
+    from models.navigation.strategies import scenes_near_the_line
+
+    found = find(scenes_near_the_line(), lambda s: run(s, t_final=150.0).collided,
+                 settings=settings(max_examples=2000, deadline=None, database=None, derandomize=True,
+                                   suppress_health_check=list(HealthCheck)))
+    result = run(found)
+    record = {"scenario": found.to_dict(), "min_clearance": result.min_clearance,
+              "how": "hypothesis.find over models.navigation.strategies.scenes_near_the_line(), derandomized, "
+                     "property: the run with the safety mode on collides; shrunk by Hypothesis"}
+    COLLISION.write_text(json.dumps(record, indent=2) + "\n")
+    return record
+
+
+def collision_figure(out: Path) -> None:
+    record = json.loads(COLLISION.read_text())
+    scenario = Scenario.from_dict(record["scenario"])
+    result = run(scenario)
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    draw_run(ax, scenario, result, planned=False)
+    t, clear = clearance(scenario, result.trajectory)
+    where = result.trajectory.at(t[int(np.argmin(clear))])
+    ax.add_patch(plt.Circle((where["x"], where["y"]), scenario.params.R_R, fill=False, color="r", lw=1.5, zorder=6))
+    ax.set_xlim(where["x"] - 3, where["x"] + 3)
+    ax.set_ylim(where["y"] - 3, where["y"] + 3)
+    ax.set_title(f"shrunk by Hypothesis: a collision with the safety mode on\n(clearance "
+                 f"{result.min_clearance:.3f} m; red: the robot at its closest approach)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "nav_collision_shrunk.png", dpi=100)
+    plt.close(fig)
+
+
 def fig6_and_7(out: Path) -> dict:
     found = json.loads(FIG6.read_text())
     scenario = Scenario.from_dict(found["scenario"])
@@ -175,6 +212,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=str(Path(__file__).parent / "figures"))
     parser.add_argument("--search-fig6", action="store_true", help="search the Fig. 6 scene again")
+    parser.add_argument("--search-collision", action="store_true",
+                        help="search (Hypothesis) and shrink a collision with the safety mode on again")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -189,6 +228,9 @@ def main() -> None:
     print("Fig. 4 seeds:", seeds)
     fig5(out, seeds[10])
     found = fig6_and_7(out)
+    if args.search_collision or not COLLISION.exists():
+        print("shrunk collision:", search_collision()["min_clearance"])
+    collision_figure(out)
     print("Fig. 6/7 seed:", found["seed"])
     print(f"figures written to {out}")
 

@@ -227,3 +227,32 @@ def test_every_run_ends_with_a_termination_reason(scenario):
     assert result.outcome in ("reached", "collided", "timeout", "stuck")
     assert result.I_v >= 0 and result.I_w >= 0
     assert result.reached == (result.termination == "terminal")
+
+
+def test_recorded_shrunk_collision_is_real():
+    # docs/navigation_figures.py --search-collision: Hypothesis found and shrank this scene,
+    # where the robot collides although the safety mode is on (docs/navigation.md).
+    import json
+    from pathlib import Path
+
+    from models.navigation.scenario import bodies_overlap
+
+    record = json.loads((Path(__file__).parent.parent / "models/navigation/collision_scene.json").read_text())
+    scenario = Scenario.from_dict(record["scenario"])
+    assert len(scenario.obstacles) == 2 and not bodies_overlap(*scenario.obstacles)
+    result = run(scenario)
+    assert result.collided and result.min_clearance == pytest.approx(record["min_clearance"], abs=1e-6)
+
+
+@pytest.mark.slow
+def test_hypothesis_finds_and_shrinks_a_collision_with_the_safety_mode_on():
+    from hypothesis import HealthCheck, find
+    from hypothesis import settings as hsettings
+
+    from models.navigation.strategies import scenes_near_the_line
+
+    found = find(scenes_near_the_line(), lambda s: run(s, t_final=150.0).collided,
+                 settings=hsettings(max_examples=2000, deadline=None, database=None, derandomize=True,
+                                    suppress_health_check=list(HealthCheck)))
+    print("shrunk colliding scene:", found)
+    assert run(found).collided and len(found.obstacles) <= 2

@@ -1,0 +1,35 @@
+"""Hypothesis strategies for navigation scenes (composable values, as Hypothesis's own).
+
+>>> from hypothesis import find
+>>> s = find(scenes_near_the_line(), lambda s: len(s.obstacles) >= 2)
+>>> len(s.obstacles)
+2
+"""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import assume
+from hypothesis import strategies as st
+
+from .scenario import Obstacle, Scenario, bodies_overlap
+
+
+@st.composite
+def scenes_near_the_line(draw, max_obstacles: int = 4) -> Scenario:
+    """1..max_obstacles ellipses (the spec's size ranges) whose centres lie within 2.5 m of the
+    line from the start (1, 1) to the target (19, 19), bodies not overlapping (as the spec's
+    generator requires); Hypothesis shrinks towards fewer, rounder, more central obstacles."""
+    n = draw(st.integers(1, max_obstacles))
+    obstacles = []
+    for _ in range(n):
+        along = draw(st.floats(0.2, 0.8))
+        across = draw(st.floats(-2.5, 2.5))
+        a = draw(st.floats(0.4, 1.2))
+        b = max(0.2, draw(st.floats(0.2, 1.0)) * a)
+        obstacles.append(Obstacle(round(1 + 18 * along + across / math.sqrt(2), 3),
+                                  round(1 + 18 * along - across / math.sqrt(2), 3),
+                                  round(a, 3), round(min(a, b), 3), round(draw(st.floats(0, math.pi)), 3)))
+    assume(not any(bodies_overlap(p, q) for k, p in enumerate(obstacles) for q in obstacles[k + 1:]))
+    return Scenario(obstacles=tuple(obstacles))
