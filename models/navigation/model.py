@@ -36,7 +36,7 @@ ATTRACTION, APPROACH, DEPART, REACHED = "attraction", "avoid_attractive", "avoid
 BIG = 1e6  # "no obstacle": the distance given to unconstrained obstacles
 ADAPT_LABELS = ("adapt v", "adapt w")
 
-STATES = ["x", "y", "th", "sig", "A_v", "A_w", "v_pre", "w_pre", "grow", "I_v", "I_w", "L"]
+STATES = ["x", "y", "th", "sig", "A_v", "A_w", "t0", "v_pre", "w_pre", "grow", "I_v", "I_w", "L"]
 DISCRETE = ["i", "dir", "adapt"]
 
 
@@ -221,7 +221,7 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hyb
         # The parameter-adaptation block, at the instant of the event, in the new mode.
         transitions.append(hybrid.Transition(
             mode, mode, "abs(adapt - 1) < 0.5", priority=4, label="adapt v",
-            reset={"A_v": "v_pre - v_nom" if adaptive else "0", "A_w": "0", "sig": "0", "adapt": "2",
+            reset={"A_v": "v_pre - v_nom" if adaptive else "0", "A_w": "0", "sig": "0", "t0": "t", "adapt": "2",
                    "I_v": "I_v + abs(v_nom + " + ("(v_pre - v_nom)" if adaptive else "0") + " - v_pre)"}))
         transitions.append(hybrid.Transition(
             mode, mode, "abs(adapt - 2) < 0.5", priority=4, label="adapt w",
