@@ -50,6 +50,7 @@ class ModeInfo:
     transitions: list[TransitionInfo]
     relations: list[Relation] = field(default_factory=list)
     output_arrays: dict[str, list[ca.SX]] = field(default_factory=dict)
+    scope: Scope | None = None
 
 
 @dataclass
@@ -121,7 +122,7 @@ def analyse(automaton: "Automaton") -> Analysis:
         if mode.invariant is not None:
             invariant = parse_condition(mode.invariant, scope, f"{where}, invariant")
         modes[mode.name] = ModeInfo(mode.name, number, mode.terminal, ca.vertcat(*flow) if flow else ca.SX(0, 1),
-                                    outputs, invariant, [], output_arrays=output_arrays)
+                                    outputs, invariant, [], output_arrays=output_arrays, scope=scope)
 
     transitions: list[TransitionInfo] = []
     for template, tr in enumerate(automaton.transitions):
