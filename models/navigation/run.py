@@ -34,9 +34,10 @@ class NavigationResult:
     termination: str
     message: str
     trajectory: hybrid.HybridTrajectory = field(repr=False)
+    model: hybrid.Automaton = field(repr=False, default=None)
 
     def row(self) -> dict[str, Any]:
-        return {k: v for k, v in self.__dict__.items() if k != "trajectory"}
+        return {k: v for k, v in self.__dict__.items() if k not in ("trajectory", "model")}
 
 
 def clearance(scenario: Scenario, traj: hybrid.HybridTrajectory, spacing: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
@@ -85,4 +86,4 @@ def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final:
         time_to_target=float(traj.t[-1]) if reached else math.nan,
         I_v=float(end["I_v"]), I_w=float(end["I_w"]), min_clearance=min_clearance,
         path_length=float(end["L"]), switches=switches, negative_v_fraction=neg,
-        termination=traj.termination, message=traj.message, trajectory=traj)
+        termination=traj.termination, message=traj.message, trajectory=traj, model=model)

@@ -1,0 +1,96 @@
+"""The paper's stability argument on the navigation automaton (docs/verification.md)."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+import hybrid
+from models.navigation import random_scenario, run
+from models.navigation.lyapunov import PAPER_RATE, V, inequality17_along, rate_gap
+from models.navigation.model import APPROACH, ATTRACTION, DEPART, build
+from verification import check_lyapunov, lie_derivative
+
+SCENE = random_scenario(3, seed=4)
+MODEL = build(SCENE)
+VIEW = hybrid.symbolic(MODEL)
+GAPS = {mode: ca.Function("gap", [VIEW.t, VIEW.x, VIEW.symbols["i"], VIEW.symbols["dir"], VIEW.parameters],
+                          [rate_gap(SCENE, mode)]) for mode in (ATTRACTION, APPROACH, DEPART)}
+
+
+@settings(max_examples=60)
+@given(mode=st.sampled_from([ATTRACTION, APPROACH, DEPART]), x=st.floats(0, 20), y=st.floats(0, 20),
+       th=st.floats(-math.pi, math.pi), sig=st.floats(0, 3), A_v=st.floats(-0.5, 0.5), A_w=st.floats(-3, 3),
+       grow=st.floats(0, 1), i=st.integers(0, 2), direction=st.sampled_from([-1, 1]), t=st.floats(0, 60),
+       Kp=st.floats(0.5, 10), Tmax=st.floats(1, 5))
+def test_V_rate_from_the_flow_is_the_papers_formula(mode, x, y, th, sig, A_v, A_w, grow, i, direction, t, Kp, Tmax):
+    # Away from the two singular points of the law: the target (d = 0) and the avoided centre (D_RO = 0).
+    assume(math.hypot(x - SCENE.target[0], y - SCENE.target[1]) > 0.3)
+    o = SCENE.obstacles[i]
+    assume(math.hypot(x - o.h, y - o.k) > 0.1)
+    state = dict(MODEL.initial["state"], x=x, y=y, th=th, sig=sig, A_v=A_v, A_w=A_w, grow=grow)
+    xs = [state[s] for s in MODEL.states]
+    p = VIEW.parameter_values.copy()
+    names = [n for n in VIEW.symbols if n not in ("t",) and n not in MODEL.all_states]
+    p[names.index("Kp")] = Kp
+    p[names.index("Tmax")] = Tmax
+    gap = float(GAPS[mode](t, xs, i, direction, p))
+    scale = 1 + abs(float(hybrid.evaluate(MODEL, mode, dict(state, i=i, dir=direction), t=t,
+                                          params={"Kp": Kp, "Tmax": Tmax})["theta_e"])) * (Kp + abs(A_w))
+    assert abs(gap) <= 1e-9 * scale
+
+
+def test_casadi_simplification_does_not_prove_the_identity():
+    # Reported honestly in docs/verification.md: CasADi's simplify leaves the gap as an
+    # expression (the wrap atan2(sin, cos) and the rates), so the identity rests on the
+    # Hypothesis property above (sampled to 1e-9), not on a symbolic proof.
+    assert not ca.simplify(rate_gap(SCENE, ATTRACTION)).is_zero()
+
+
+@settings(max_examples=200)
+@given(theta=st.floats(-3, 3).filter(lambda v: abs(v) > 1e-6), G=st.floats(-5, 5), Kp=st.floats(0.1, 10))
+def test_inequality_17_is_exactly_the_decrease_condition(theta, G, Kp):
+    rate = -Kp * theta ** 2 - G * theta
+    assert (rate < 0) == (Kp > -G / theta)
+
+
+def test_V_decreasing_everywhere_is_falsified_where_the_paper_says():
+    region = {"x": (2.0, 18.0), "y": (2.0, 18.0), "th": (-3.0, 3.0), "A_w": (-2.0, 2.0), "sig": (0.0, 1.0)}
+    report = check_lyapunov(MODEL, V, region, modes=[ATTRACTION], jumps=False, starts=10, samples=300,
+                            equilibrium={"x": 100.0})  # no equilibrium inside: exclude nothing
+    (finding,) = report.falsified
+    state = dict(MODEL.initial["state"], **finding.counterexample)
+    out = hybrid.evaluate(MODEL, ATTRACTION, state)
+    theta_e, G, Kp = out["theta_e"], out["G_w"], MODEL.params["Kp"]
+    assert -Kp * theta_e ** 2 - G * theta_e >= -1e-9
+    # The paper's caveat: |theta_e| < |G| / K_p with theta_e G < 0.
+    assert abs(theta_e) <= abs(G) / Kp + 1e-9 and theta_e * G <= 1e-12
+    # Without the adaptive function (G = 0) V' = -K_p theta_e^2 < 0 away from theta_e = 0.
+    region0 = {"x": (2.0, 18.0), "y": (2.0, 18.0), "th": (-3.0, 3.0)}
+    plain = check_lyapunov(build(SCENE, adaptive=False), V, region0, modes=[ATTRACTION], jumps=False,
+                           starts=6, samples=200, equilibrium={"x": 100.0})
+    assert plain.findings[0].worst <= 1e-9
+
+
+def test_inequality_17_along_trajectories():
+    results = [run(random_scenario(10, seed)) for seed in range(3)]
+    stats = inequality17_along(results)
+    assert 0.5 < stats["fraction_of_time_17_holds"] < 1.0
+    assert stats["largest_V_increase_while_17_holds"] < 1e-9
+    assert stats["largest_abs_theta_e_while_17_fails"] > 0
+
+
+def test_V_can_jump_up_at_a_switch():
+    traj = run(random_scenario(10, seed=2)).trajectory
+    theta = traj.output("theta_e")
+    ups = []
+    for jp in traj.jumps:
+        if jp.label in ("adapt v", "adapt w") or jp.target == "target_reached":
+            continue
+        before = int(np.nonzero(traj.j == jp.j)[0][-1])
+        after = int(np.nonzero(traj.j == jp.j + 1)[0][0])
+        ups.append(0.5 * theta[after] ** 2 - 0.5 * theta[before] ** 2)
+    assert max(ups) > 1e-3  # theta_d jumps with the set-point: V is not continuous across switches
