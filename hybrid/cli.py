@@ -18,6 +18,10 @@ EXAMPLES = {
   hybrid simulate bouncing_ball --t-final 10
   hybrid simulate models/thermostat.toml --t-final 100 --param a=0.2 --plot thermostat.png
   hybrid simulate my_model.toml --json trajectory.json""",
+    "verify": """examples:
+  hybrid verify thermostat
+  hybrid verify my_model.toml --lyapunov "x**2 + y**2" --region x=-1:1 --region y=-1:1 --json report.json
+  hybrid verify my_model.toml --lyapunov "x**2" --region x=-2:2 --alpha 0.5 --mode m""",
     "graph": """examples:
   hybrid graph thermostat --out thermostat.dot
   hybrid graph models/thermostat.toml --out thermostat.png""",
@@ -104,6 +108,37 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_region(items: list[str]) -> dict[str, tuple[float, float]]:
+    region = {}
+    for item in items:
+        try:
+            name, span = item.split("=", 1)
+            lo, hi = span.split(":", 1)
+            region[name.strip()] = (float(lo), float(hi))
+        except ValueError:
+            raise hybrid.ModelError(f"--region '{item}': expected NAME=LOW:HIGH") from None
+    return region
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    import verification
+
+    model = _resolve(args.model)
+    reports = [verification.check_structure(model, samples=args.samples)]
+    if args.lyapunov:
+        region = _parse_region(args.region)
+        if not region:
+            raise hybrid.ModelError("--lyapunov needs at least one --region NAME=LOW:HIGH")
+        reports.append(verification.check_lyapunov(model, args.lyapunov, region, modes=args.mode or None,
+                                                   alpha=args.alpha, starts=args.starts, samples=args.samples))
+    for report in reports:
+        print(report)
+    if args.json:
+        Path(args.json).write_text(json.dumps([r.to_dict() for r in reports], indent=2, default=float) + "\n")
+        print(f"wrote {args.json}")
+    return 1 if any(not r.ok for r in reports) else 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="hybrid", description="Hybrid automata: simulate, draw and verify.")
     top.add_argument("--verbose", action="store_true", help="show the traceback of an error")
@@ -122,6 +157,19 @@ def parser() -> argparse.ArgumentParser:
     sim.add_argument("--plot", metavar="PNG", help="write a plot of the states")
     sim.add_argument("--json", metavar="FILE", help="write the trajectory as JSON")
     sim.set_defaults(run=cmd_simulate)
+
+    ver = sub.add_parser("verify", help="structural checks, and a Lyapunov check with --lyapunov",
+                         epilog=EXAMPLES["verify"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ver.add_argument("model", help="a .toml/.json model file, or the name of a shipped model")
+    ver.add_argument("--lyapunov", metavar="EXPR", help="a Lyapunov candidate V (text expression)")
+    ver.add_argument("--region", action="append", default=[], metavar="NAME=LOW:HIGH",
+                     help="the box of states searched (repeat for each state)")
+    ver.add_argument("--mode", action="append", default=[], help="check only these modes (repeatable)")
+    ver.add_argument("--alpha", type=float, default=0.0, help="require V' <= -alpha V (default: V' < 0)")
+    ver.add_argument("--starts", type=int, default=20, help="optimisation starts per condition")
+    ver.add_argument("--samples", type=int, default=500, help="Hypothesis samples per condition")
+    ver.add_argument("--json", metavar="FILE", help="write the reports as JSON")
+    ver.set_defaults(run=cmd_verify)
 
     graph = sub.add_parser("graph", help="the mode graph as Graphviz DOT or an image",
                            epilog=EXAMPLES["graph"], formatter_class=argparse.RawDescriptionHelpFormatter)

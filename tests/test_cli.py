@@ -53,3 +53,18 @@ def test_console_entry_point_runs():
 def test_help_has_examples():
     with pytest.raises(SystemExit):
         main(["simulate", "--help"])
+
+
+def test_verify_structure_and_lyapunov(tmp_path, capsys):
+    assert main(["verify", "thermostat", "--samples", "200"]) == 0
+    assert "Structure of 'thermostat'" in capsys.readouterr().out
+    model = tmp_path / "lin.toml"
+    model.write_text('name = "lin"\nstates = ["x", "y"]\n[initial]\nmode = "m"\nstate = {x = 1.0, y = 0.0}\n'
+                     '[[modes]]\nname = "m"\nflow = {x = "0.5*x + y", y = "-x - y"}\n')
+    out = tmp_path / "r.json"
+    code = main(["verify", str(model), "--lyapunov", "x**2 + y**2", "--region", "x=-1:1", "--region", "y=-1:1",
+                 "--starts", "4", "--samples", "100", "--json", str(out)])
+    text = capsys.readouterr().out
+    assert code == 1 and "[falsified] flow" in text and "counterexample" in text
+    assert json.loads(out.read_text())[1]["ok"] is False
+    assert main(["verify", str(model), "--lyapunov", "x**2", "--region", "x=oops"]) == 2

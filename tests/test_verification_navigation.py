@@ -94,3 +94,24 @@ def test_V_can_jump_up_at_a_switch():
         after = int(np.nonzero(traj.j == jp.j + 1)[0][0])
         ups.append(0.5 * theta[after] ** 2 - 0.5 * theta[before] ** 2)
     assert max(ups) > 1e-3  # theta_d jumps with the set-point: V is not continuous across switches
+
+
+def test_structure_of_the_navigation_automaton():
+    from verification import check_structure
+
+    report = check_structure(build(random_scenario(3, seed=0)), samples=300)
+    assert report.ok, str(report)
+    assert {f.outcome for f in report.findings if f.check in ("reachability", "dead ends", "termination")} == {"proved"}
+
+
+@pytest.mark.slow
+def test_falsify_finds_and_shrinks_a_collision_without_the_safety_mode():
+    from models.navigation.strategies import scenes_near_the_line
+    from verification import falsify
+
+    result = falsify(lambda s: not run(s, safety=False, t_final=150.0).collided, scenes_near_the_line(),
+                     max_examples=1000, trajectory_of=lambda s: run(s, safety=False).trajectory)
+    print(result)
+    # A small scene (three obstacles after shrinking, docs/verification.md) that really collides.
+    assert result.falsified and len(result.counterexample.obstacles) <= 3
+    assert run(result.counterexample, safety=False).collided

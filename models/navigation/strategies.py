@@ -33,3 +33,26 @@ def scenes_near_the_line(draw, max_obstacles: int = 4) -> Scenario:
                                   round(a, 3), round(min(a, b), 3), round(draw(st.floats(0, math.pi)), 3)))
     assume(not any(bodies_overlap(p, q) for k, p in enumerate(obstacles) for q in obstacles[k + 1:]))
     return Scenario(obstacles=tuple(obstacles))
+
+
+@st.composite
+def scenarios(draw, n_obstacles: int | tuple[int, int] = (1, 10), box: tuple[float, float] = (3.0, 17.0)) -> Scenario:
+    """Random environments of the spec's distribution (docs/navigation.md): centres in box²,
+    A in [0.4, 1.2], B in [0.2, A], any angle; no influence ellipse contains the start or
+    the target and no two bodies overlap.  Shrinks towards fewer, smaller, rounder obstacles.
+    (It lives here, not in verification.strategies, because verification imports no model.)"""
+    from .scenario import influence_contains
+
+    low, high = (n_obstacles, n_obstacles) if isinstance(n_obstacles, int) else n_obstacles
+    n = draw(st.integers(low, high))
+    base = Scenario()
+    obstacles = []
+    for _ in range(n):
+        a = draw(st.floats(0.4, 1.2))
+        o = Obstacle(round(draw(st.floats(*box)), 3), round(draw(st.floats(*box)), 3), round(a, 3),
+                     round(max(0.2, min(a, draw(st.floats(0.2, 1.2)))), 3), round(draw(st.floats(0, math.pi)), 3))
+        assume(not influence_contains(o, base.params, *base.start[:2]))
+        assume(not influence_contains(o, base.params, *base.target))
+        obstacles.append(o)
+    assume(not any(bodies_overlap(p, q) for k, p in enumerate(obstacles) for q in obstacles[k + 1:]))
+    return Scenario(obstacles=tuple(obstacles))
