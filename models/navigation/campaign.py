@@ -41,48 +41,87 @@ def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float) -> list[
     return rows
 
 
-def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | None = None, safety: bool = True,
-             t_final: float = 200.0, out: str | Path | None = None, progress: bool = True) -> list[dict[str, Any]]:
-    """Run k uses the environment of seed ``seed + k``.  Rows come back sorted by
-    (run, adaptive), so the result does not depend on ``workers`` (default: all cores).
-    With ``out``, every finished run is appended to ``out`` (CSV) at once."""
-    workers = workers or os.cpu_count() or 1
-    rows: list[dict[str, Any]] = []
-    writer = None
-    handle = None
-    if out is not None:
-        path = Path(out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle = path.open("w", newline="")
-        writer = csv.DictWriter(handle, fieldnames=FIELDS)
-        writer.writeheader()
-    bar = tqdm(total=n_runs, desc=f"{n_obstacles} obstacles, safety {'on' if safety else 'off'}", unit="env",
-               disable=not progress)
+def _atomic_write(path: Path, text: str) -> None:
+    # Write next to the target, then rename: a kill leaves the old file or the new one, never half.
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
-    def finished(run_index: int, pair: list[dict[str, Any]]) -> None:
+
+def _load_finished(runs_dir: Path | None, n_runs: int) -> dict[int, list[dict[str, Any]]]:
+    done: dict[int, list[dict[str, Any]]] = {}
+    if runs_dir is None or not runs_dir.exists():
+        return done
+    for path in runs_dir.glob("run_*.json"):
+        k = int(path.stem.split("_")[1])
+        if k < n_runs:
+            done[k] = json.loads(path.read_text())
+    return done
+
+
+def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | None = None, safety: bool = True,
+             t_final: float = 200.0, out: str | Path | None = None, progress: bool = True,
+             scheduler: str | Any | None = None) -> list[dict[str, Any]]:
+    """Run k uses the environment of seed ``seed + k``.  Rows come back sorted by
+    (run, adaptive), so the result does not depend on ``workers`` (default: all cores) or
+    on the scheduler.  With ``out`` (a directory), every finished environment is written
+    atomically to ``out/runs/run_<k>.json`` as it finishes, a rerun skips the environments
+    already there (an interrupted campaign resumes), and ``out/runs.csv`` is written at the
+    end.  ``scheduler``: the address of a Dask distributed scheduler (or a ``Client``) to run
+    on instead of the local process pool."""
+    workers = workers or os.cpu_count() or 1
+    runs_dir = Path(out) / "runs" if out is not None else None
+    if runs_dir is not None:
+        runs_dir.mkdir(parents=True, exist_ok=True)
+    pairs = _load_finished(runs_dir, n_runs)
+    todo = [k for k in range(n_runs) if k not in pairs]
+    bar = tqdm(total=n_runs, initial=n_runs - len(todo), unit="env", disable=not progress,
+               desc=f"{n_obstacles} obstacles, safety {'on' if safety else 'off'}")
+
+    def finished(k: int, pair: list[dict[str, Any]]) -> None:
         for row in pair:
-            row["run"] = run_index
-            rows.append(row)
-            if writer is not None:
-                writer.writerow(row)
-        if handle is not None:
-            handle.flush()
+            row["run"] = k
+        pairs[k] = pair
+        if runs_dir is not None:
+            _atomic_write(runs_dir / f"run_{k:05d}.json", json.dumps(pair))
         bar.update(1)
 
     try:
-        if workers == 1:
-            for k in range(n_runs):
+        if not todo:
+            pass
+        elif scheduler is not None:
+            from dask.distributed import Client, as_completed as dask_completed
+
+            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+            try:
+                futures = client.map(run_pair, [seed + k for k in todo], n_obstacles=n_obstacles, safety=safety,
+                                     t_final=t_final, pure=False)
+                index = {f.key: k for f, k in zip(futures, todo)}
+                for future in dask_completed(futures):
+                    finished(index[future.key], future.result())
+            finally:
+                if not isinstance(scheduler, Client):
+                    client.close()
+        elif workers == 1:
+            for k in todo:
                 finished(k, run_pair(seed + k, n_obstacles, safety, t_final))
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(run_pair, seed + k, n_obstacles, safety, t_final): k for k in range(n_runs)}
+                futures = {pool.submit(run_pair, seed + k, n_obstacles, safety, t_final): k for k in todo}
                 for future in as_completed(futures):
                     finished(futures[future], future.result())
     finally:
         bar.close()
-        if handle is not None:
-            handle.close()
+    rows = [row for k in sorted(pairs) for row in pairs[k]]
     rows.sort(key=lambda r: (r["run"], not r["adaptive"]))
+    if out is not None:
+        from io import StringIO
+
+        buffer = StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+        _atomic_write(Path(out) / "runs.csv", buffer.getvalue())
     return rows
 
 
@@ -161,26 +200,65 @@ def format_table(table: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def study_figures(rows: list[dict[str, Any]], path: str | Path) -> None:
+    """Histograms of I_v and I_w with and without the adaptive function, and of the
+    paired differences, over the environments where both runs succeeded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pairs: dict[int, dict[bool, dict[str, Any]]] = {}
+    for r in rows:
+        pairs.setdefault(r["run"], {})[r["adaptive"]] = r
+    both = [p for p in pairs.values() if len(p) == 2 and all(p[a]["reached"] and not p[a]["collided"] for a in p)]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    for col, name in enumerate(("I_v", "I_w")):
+        a = np.array([p[True][name] for p in both])
+        b = np.array([p[False][name] for p in both])
+        top = np.percentile(np.concatenate([a, b]), 99) if len(both) else 1.0
+        bins = np.linspace(0, top, 40)
+        axes[0, col].hist(b, bins=bins, alpha=0.6, label="without AF")
+        axes[0, col].hist(a, bins=bins, alpha=0.6, label="with AF")
+        axes[0, col].set_xlabel(f"{name} (99th percentile and below)")
+        axes[0, col].legend()
+        diff = b - a
+        axes[1, col].hist(np.clip(diff, *np.percentile(diff, [1, 99])) if len(diff) else diff, bins=40, color="C2")
+        axes[1, col].axvline(0, color="k", lw=0.8)
+        axes[1, col].set_xlabel(f"paired difference {name}(without AF) - {name}(with AF)")
+    fig.suptitle(f"{len(both)} environments where both runs reached the target")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def write_study(rows: list[dict[str, Any]], out: str | Path, meta: dict[str, Any]) -> str:
+    """Save the table (JSON and text) and the figures of a finished study; return the text."""
+    out = Path(out)
+    table = summarize(rows)
+    text = format_table(table)
+    _atomic_write(out / "table.json", json.dumps({**meta, "table": table}, indent=2) + "\n")
+    _atomic_write(out / "table.txt", text + "\n")
+    study_figures(rows, out / "histograms.png")
+    return text
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="The navigation statistical study.")
     parser.add_argument("--runs", type=int, default=1000)
     parser.add_argument("--obstacles", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--scheduler", default=None, help="address of a Dask scheduler")
     parser.add_argument("--t-final", type=float, default=200.0)
     parser.add_argument("--no-safety", action="store_true")
-    parser.add_argument("--out", default="results/study", help="prefix of the .csv and .json outputs")
+    parser.add_argument("--out", default="results/study", help="output directory (resumable)")
     args = parser.parse_args(argv)
     safety = not args.no_safety
-    prefix = Path(args.out)
-    rows = campaign(args.runs, args.obstacles, args.seed, args.workers, safety, args.t_final,
-                    out=prefix.with_suffix(".csv"))
-    table = summarize(rows)
-    text = format_table(table)
-    print(text)
-    prefix.with_suffix(".json").write_text(json.dumps({"runs": args.runs, "obstacles": args.obstacles,
-                                                       "seed": args.seed, "safety": safety, "table": table},
-                                                      indent=2) + "\n")
+    rows = campaign(args.runs, args.obstacles, args.seed, args.workers, safety, args.t_final, out=args.out,
+                    scheduler=args.scheduler)
+    print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
+                                       "safety": safety}))
 
 
 if __name__ == "__main__":
