@@ -14,6 +14,17 @@ from pathlib import Path
 import hybrid
 
 EXAMPLES = {
+    "navigate": """examples:
+  hybrid navigate
+  hybrid navigate --obstacles 10 --seed 3 --plot run.png
+  hybrid navigate --no-adaptive --no-safety""",
+    "campaign": """examples:
+  hybrid campaign --runs 1000 --obstacles 10 --out results/study
+  hybrid campaign --runs 100 --workers 1 --out results/small
+  hybrid campaign --runs 1000 --scheduler tcp://127.0.0.1:8786 --out results/cluster
+  (rerun the same command after an interruption: finished environments are kept)""",
+    "figures": """examples:
+  hybrid figures --out docs/figures/""",
     "simulate": """examples:
   hybrid simulate bouncing_ball --t-final 10
   hybrid simulate models/thermostat.toml --t-final 100 --param a=0.2 --plot thermostat.png
@@ -92,6 +103,60 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0 if error is None else 1
 
 
+def cmd_navigate(args: argparse.Namespace) -> int:
+    from models.navigation import random_scenario, run
+
+    scenario = random_scenario(args.obstacles, args.seed)
+    result = run(scenario, adaptive=not args.no_adaptive, safety=not args.no_safety, t_final=args.t_final)
+    options = (f"{args.obstacles} obstacles, seed {args.seed}, adaptive function "
+               f"{'off' if args.no_adaptive else 'on'}, safety mode {'off' if args.no_safety else 'on'}")
+    print(f"navigation   {options}")
+    rows = [("outcome", result.outcome), ("reached", result.reached),
+            ("time to target [s]", f"{result.time_to_target:.3f}"), ("I_v", f"{result.I_v:.4f}"),
+            ("I_w", f"{result.I_w:.4f}"), ("min clearance [m]", f"{result.min_clearance:.4f}"),
+            ("switches", result.switches), ("path length [m]", f"{result.path_length:.3f}")]
+    for name, value in rows:
+        print(f"{name:20} {value}")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from models.navigation.plots import draw_run
+
+        fig, ax = plt.subplots(figsize=(7, 7))
+        draw_run(ax, scenario, result)
+        fig.tight_layout()
+        fig.savefig(args.plot, dpi=110)
+        plt.close(fig)
+        print(f"wrote        {args.plot}")
+    return 0
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    from models.navigation.campaign import campaign, write_study
+
+    if args.workers is not None and args.scheduler is not None:
+        raise hybrid.ModelError("give --workers or --scheduler, not both")
+    rows = campaign(args.runs, args.obstacles, args.seed, args.workers, not args.no_safety, args.t_final,
+                    out=args.out, scheduler=args.scheduler)
+    print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
+                                       "safety": not args.no_safety}))
+    print(f"wrote {args.out}/runs.csv, table.json, table.txt, histograms.png")
+    return 0
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from models import figures
+    from models.navigation import figures as navigation_figures
+
+    figures.make_all(Path(args.out))
+    navigation_figures.make_all(Path(args.out))
+    print(f"figures written to {args.out}")
+    return 0
+
+
 def cmd_graph(args: argparse.Namespace) -> int:
     model = _resolve(args.model)
     out = Path(args.out) if args.out else None
@@ -143,6 +208,33 @@ def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="hybrid", description="Hybrid automata: simulate, draw and verify.")
     top.add_argument("--verbose", action="store_true", help="show the traceback of an error")
     sub = top.add_subparsers(dest="command", required=True)
+
+    nav = sub.add_parser("navigate", help="the main job: one navigation run on an embedded default scene",
+                         epilog=EXAMPLES["navigate"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    nav.add_argument("--obstacles", type=int, default=10)
+    nav.add_argument("--seed", type=int, default=1, help="the random environment (default 1)")
+    nav.add_argument("--no-adaptive", action="store_true", help="without the adaptive function")
+    nav.add_argument("--no-safety", action="store_true", help="without the safety mode")
+    nav.add_argument("--t-final", type=float, default=200.0)
+    nav.add_argument("--plot", metavar="PNG", help="write the path, coloured by mode")
+    nav.set_defaults(run=cmd_navigate)
+
+    camp = sub.add_parser("campaign", help="the statistical study (resumable, local pool or Dask)",
+                          epilog=EXAMPLES["campaign"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    camp.add_argument("--runs", type=int, default=1000)
+    camp.add_argument("--obstacles", type=int, default=10)
+    camp.add_argument("--seed", type=int, default=0)
+    camp.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    camp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler")
+    camp.add_argument("--no-safety", action="store_true")
+    camp.add_argument("--t-final", type=float, default=200.0)
+    camp.add_argument("--out", default="results/study", help="output directory")
+    camp.set_defaults(run=cmd_campaign)
+
+    figs = sub.add_parser("figures", help="regenerate every figure of the docs",
+                          epilog=EXAMPLES["figures"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    figs.add_argument("--out", default="docs/figures")
+    figs.set_defaults(run=cmd_figures)
 
     sim = sub.add_parser("simulate", help="simulate a model file or a shipped model",
                          epilog=EXAMPLES["simulate"], formatter_class=argparse.RawDescriptionHelpFormatter)

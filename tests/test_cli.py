@@ -68,3 +68,30 @@ def test_verify_structure_and_lyapunov(tmp_path, capsys):
     assert code == 1 and "[falsified] flow" in text and "counterexample" in text
     assert json.loads(out.read_text())[1]["ok"] is False
     assert main(["verify", str(model), "--lyapunov", "x**2", "--region", "x=oops"]) == 2
+
+
+def test_navigate_prints_the_outcome_table_and_writes_the_figure(tmp_path, capsys):
+    png = tmp_path / "nav.png"
+    assert main(["navigate", "--obstacles", "3", "--seed", "7", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    for row in ("outcome", "time to target", "I_v", "I_w", "min clearance", "switches"):
+        assert row in out
+    assert png.stat().st_size > 10_000
+
+
+def test_campaign_command_writes_table_and_figures(tmp_path, capsys):
+    out = tmp_path / "study"
+    assert main(["campaign", "--runs", "3", "--obstacles", "2", "--workers", "1", "--out", str(out)]) == 0
+    assert "gain I_v" in capsys.readouterr().out
+    assert json.loads((out / "table.json").read_text())["runs"] == 3
+    assert (out / "histograms.png").stat().st_size > 10_000 and (out / "runs.csv").exists()
+    assert main(["campaign", "--runs", "3", "--workers", "1", "--scheduler", "tcp://x:1", "--out", str(out)]) == 2
+
+
+@pytest.mark.slow
+def test_figures_command_regenerates_every_docs_figure(tmp_path):
+    from pathlib import Path
+
+    assert main(["figures", "--out", str(tmp_path)]) == 0
+    wanted = {p.name for p in (Path(__file__).parent.parent / "docs" / "figures").glob("*.png")}
+    assert wanted <= {p.name for p in tmp_path.glob("*.png")}

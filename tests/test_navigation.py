@@ -230,7 +230,7 @@ def test_every_run_ends_with_a_termination_reason(scenario):
 
 
 def test_recorded_shrunk_collision_is_real():
-    # docs/navigation_figures.py --search-collision: Hypothesis found and shrank this scene,
+    # python -m models.navigation.figures --search-collision: Hypothesis found and shrank this scene,
     # where the robot collides although the safety mode is on (docs/navigation.md).
     import json
     from pathlib import Path

@@ -1,10 +1,9 @@
-"""Regenerate the navigation figures of docs/navigation.md (the paper's Figs. 4-7).
-
-    python docs/navigation_figures.py [--out docs/figures]
+"""The navigation figures of docs/navigation.md (the paper's Figs. 4-7), made by
+``hybrid figures`` (or ``python -m models.navigation.figures [--out docs/figures]``).
 
 Scenes are chosen by deterministic searches over ``random_scenario`` seeds, described
 in docs/navigation.md; the Fig. 6 scene is read from models/navigation/fig6_scenario.json,
-which ``python docs/navigation_figures.py --search-fig6`` rewrites.
+which ``--search-fig6`` rewrites.
 """
 
 from __future__ import annotations
@@ -24,8 +23,9 @@ from models.navigation import Scenario, clearance, random_scenario, run  # noqa:
 from models.navigation.model import ADAPT_LABELS, APPROACH  # noqa: E402
 from models.navigation.plots import draw_run  # noqa: E402
 
-FIG6 = Path(__file__).resolve().parent.parent / "models" / "navigation" / "fig6_scenario.json"
-COLLISION = Path(__file__).resolve().parent.parent / "models" / "navigation" / "collision_scene.json"
+FIG6 = Path(__file__).resolve().parent / "fig6_scenario.json"
+COLLISION = Path(__file__).resolve().parent / "collision_scene.json"
+DOCS_FIGURES = Path(__file__).resolve().parents[2] / "docs" / "figures"
 
 
 def directions(result) -> set[float]:
@@ -118,7 +118,7 @@ def search_fig6(max_seed: int = 400, n_obstacles: int = 10) -> dict:
             found = {"seed": seed, "n_obstacles": n_obstacles, "clearance_without_safety": off.min_clearance,
                      "clearance_with_safety": on.min_clearance, "scenario": scenario.to_dict(),
                      "how": "first random_scenario seed (from 0) colliding without the safety mode and "
-                            "reaching the target without collision with it (docs/navigation_figures.py)"}
+                            "reaching the target without collision with it (models/navigation/figures.py)"}
             FIG6.write_text(json.dumps(found, indent=2) + "\n")
             return found
     raise RuntimeError("no Fig. 6 scene found")
@@ -208,31 +208,40 @@ def fig6_and_7(out: Path) -> dict:
     return found
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default=str(Path(__file__).parent / "figures"))
-    parser.add_argument("--search-fig6", action="store_true", help="search the Fig. 6 scene again")
-    parser.add_argument("--search-collision", action="store_true",
-                        help="search (Hypothesis) and shrink a collision with the safety mode on again")
-    args = parser.parse_args()
-    out = Path(args.out)
+def make_all(out: Path, search_fig6: bool = False, search_collision_again: bool = False) -> dict:
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    if args.search_fig6 or not FIG6.exists():
-        print("Fig. 6 scene:", {k: v for k, v in search_fig6().items() if k != "scenario"})
     import hybrid
 
     from models.navigation import build
 
+    if search_fig6 or not FIG6.exists():
+        search_fig6()
     hybrid.draw(build(random_scenario(10, 0)), str(out / "nav_graph.png"))
-    seeds = fig4(out)
-    print("Fig. 4 seeds:", seeds)
-    fig5(out, seeds[10])
-    found = fig6_and_7(out)
-    if args.search_collision or not COLLISION.exists():
-        print("shrunk collision:", search_collision()["min_clearance"])
-    collision_figure(out)
-    print("Fig. 6/7 seed:", found["seed"])
-    print(f"figures written to {out}")
+    steps = ["fig4", "fig5", "fig6 and fig7", "shrunk collision"]
+    seeds = {}
+    for step in tqdm(steps, desc="navigation figures"):
+        if step == "fig4":
+            seeds = fig4(out)
+        elif step == "fig5":
+            fig5(out, seeds[10])
+        elif step == "fig6 and fig7":
+            seeds["fig6"] = fig6_and_7(out)["seed"]
+        else:
+            if search_collision_again or not COLLISION.exists():
+                search_collision()
+            collision_figure(out)
+    return seeds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", default=str(DOCS_FIGURES))
+    parser.add_argument("--search-fig6", action="store_true", help="search the Fig. 6 scene again")
+    parser.add_argument("--search-collision", action="store_true",
+                        help="search (Hypothesis) and shrink a collision with the safety mode on again")
+    args = parser.parse_args()
+    print("seeds:", make_all(Path(args.out), args.search_fig6, args.search_collision))
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""Regenerate the figures of docs/models.md:  python docs/make_figures.py [--out docs/figures]"""
+"""The figures of docs/models.md, made by ``hybrid figures`` (or ``python -m models.figures``)."""
 
 from __future__ import annotations
 
@@ -72,13 +72,18 @@ def graphs(out: Path) -> None:
         hybrid.draw(model, str(out / f"graph_{model.name}.png"))
 
 
+def make_all(out: Path) -> None:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for make in tqdm([ball_figure, thermostat_figure, sampled_figure, graphs], desc="model figures"):
+        make(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--out", default=str(Path(__file__).parent / "figures"))
+    parser.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "figures"))
     out = Path(parser.parse_args().out)
-    out.mkdir(parents=True, exist_ok=True)
-    for make in tqdm([ball_figure, thermostat_figure, sampled_figure, graphs], desc="figures"):
-        make(out)
+    make_all(out)
     print(f"figures written to {out}")
 
 
