@@ -421,6 +421,22 @@ class Automaton:
         # Pickled (for process pools) as its plain data; the compiled cache is rebuilt on use.
         return (from_dict, (self.to_dict(),))
 
+    def _repr_png_(self) -> bytes:
+        """The mode graph as a picture, for notebooks."""
+        import os
+        import tempfile
+
+        from .graph import draw
+
+        handle, path = tempfile.mkstemp(suffix=".png")
+        os.close(handle)
+        try:
+            draw(self, path)
+            with open(path, "rb") as f:
+                return f.read()
+        finally:
+            os.unlink(path)
+
     def _repr_markdown_(self) -> str:
         lines = [f"**Automaton `{self.name}`**: {len(self.modes)} modes, {len(self.transitions)} transitions, "
                  f"states {', '.join(self.states) or '-'}" + (f"; discrete {', '.join(self.discrete)}" if self.discrete else "")]

@@ -6,8 +6,8 @@ derivatives, optimisation).
 >>> import hybrid
 >>> from models import bouncing_ball
 >>> view = hybrid.symbolic(bouncing_ball.build())
->>> [str(e) for e in ca.vertsplit(view.flow("flight"))]
-['v', '(-g)']
+>>> print(", ".join(str(e) for e in ca.vertsplit(view.flow("flight"))))
+v, (-g)
 >>> str(view.expression("flight", "v**2/2 + g*x"))
 '((sq(v)/2)+(g*x))'
 """

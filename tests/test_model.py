@@ -221,3 +221,4 @@ def test_automata_pickle_as_plain_data():
 
 def test_notebook_reprs():
     assert "thermostat" in thermostat.build()._repr_markdown_()
+    assert thermostat.build()._repr_png_()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,0 +1,60 @@
+"""Every Python example in the README and docs/*.md runs, and every whole TOML model loads,
+so the documentation cannot rot.  The documentation site builds without warnings."""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import matplotlib
+import pytest
+
+import hybrid
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
+BLOCK = re.compile(r"^```(\w+)\n(.*?)^```", re.S | re.M)
+
+
+def blocks(page: Path, language: str) -> list[str]:
+    return [code for lang, code in BLOCK.findall(page.read_text()) if lang == language]
+
+
+@pytest.mark.parametrize("page", [p for p in PAGES if blocks(p, "python")], ids=lambda p: p.name)
+def test_python_examples_run(page, tmp_path, monkeypatch, capsys):
+    matplotlib.use("Agg")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {"__name__": f"docs_{page.stem}"}
+    for number, code in enumerate(blocks(page, "python"), start=1):
+        try:
+            exec(compile(code, f"{page.name} (python block {number})", "exec"), namespace)
+        except Exception as exc:  # pragma: no cover - the message says which block broke
+            raise AssertionError(f"{page.name}, python block {number} fails: {exc!r}") from exc
+
+
+@pytest.mark.parametrize("page", [p for p in PAGES if blocks(p, "toml")], ids=lambda p: p.name)
+def test_toml_examples_parse_and_whole_models_load(page):
+    for number, code in enumerate(blocks(page, "toml"), start=1):
+        data = tomllib.loads(code)
+        if {"name", "states", "modes"} <= set(data):
+            hybrid.from_dict(data, where=f"{page.name} (toml block {number})")
+
+
+def test_documentation_site_builds_without_warnings(tmp_path):
+    if shutil.which("mkdocs") is None and not _has_module("mkdocs"):
+        pytest.fail("mkdocs is not installed: pip install -e '.[test]'")
+    result = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+                            cwd=ROOT, capture_output=True, text=True, timeout=600,
+                            env={**os.environ, "MPLBACKEND": "Agg"})
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert (tmp_path / "site" / "index.html").exists()
+    assert (tmp_path / "site" / "api" / "index.html").exists()
+
+
+def _has_module(name: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(name) is not None
