@@ -26,6 +26,7 @@ from models.navigation.plots import draw_run  # noqa: E402
 FIG6 = Path(__file__).resolve().parent / "fig6_scenario.json"
 COLLISION = Path(__file__).resolve().parent / "collision_scene.json"
 DOCS_FIGURES = Path(__file__).resolve().parents[2] / "docs" / "figures"
+STUDY = Path(__file__).resolve().parents[2] / "results" / "study_safety" / "runs.csv"
 
 
 def directions(result) -> set[float]:
@@ -208,6 +209,29 @@ def fig6_and_7(out: Path) -> dict:
     return found
 
 
+def study_histograms(out: Path, rows_csv: Path = STUDY) -> bool:
+    """The study's histograms, from its saved per-run rows (the study itself takes minutes:
+    ``hybrid campaign``); False when no study has been saved."""
+    import csv
+
+    from .campaign import study_figures
+
+    if not rows_csv.exists():
+        return False
+    rows = []
+    with open(rows_csv) as handle:
+        for row in csv.DictReader(handle):
+            for key in ("reached", "collided", "adaptive", "safety"):
+                row[key] = row[key] == "True"
+            for key in ("run", "seed", "switches"):
+                row[key] = int(row[key])
+            for key in ("I_v", "I_w", "time_to_target", "min_clearance"):
+                row[key] = float(row[key])
+            rows.append(row)
+    study_figures(rows, out / "nav_study_histograms.png")
+    return True
+
+
 def make_all(out: Path, search_fig6: bool = False, search_collision_again: bool = False) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -218,7 +242,7 @@ def make_all(out: Path, search_fig6: bool = False, search_collision_again: bool 
     if search_fig6 or not FIG6.exists():
         search_fig6()
     hybrid.draw(build(random_scenario(10, 0)), str(out / "nav_graph.png"))
-    steps = ["fig4", "fig5", "fig6 and fig7", "shrunk collision"]
+    steps = ["fig4", "fig5", "fig6 and fig7", "shrunk collision", "study histograms"]
     seeds = {}
     for step in tqdm(steps, desc="navigation figures"):
         if step == "fig4":
@@ -227,10 +251,12 @@ def make_all(out: Path, search_fig6: bool = False, search_collision_again: bool 
             fig5(out, seeds[10])
         elif step == "fig6 and fig7":
             seeds["fig6"] = fig6_and_7(out)["seed"]
-        else:
+        elif step == "shrunk collision":
             if search_collision_again or not COLLISION.exists():
                 search_collision()
             collision_figure(out)
+        elif not study_histograms(out):
+            print(f"no saved study at {STUDY}: run `hybrid campaign --out results/study_safety` for its histograms")
     return seeds
 
 
