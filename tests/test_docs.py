@@ -58,3 +58,21 @@ def _has_module(name: str) -> bool:
     import importlib.util
 
     return importlib.util.find_spec(name) is not None
+
+
+# Every `hybrid ...` command of a bash block (also after `pip install ... &&`); pip and pytest
+# lines are what CI itself runs.
+COMMANDS = [(page, part.strip()) for page in PAGES for code in blocks(page, "bash")
+            for line in code.splitlines() for part in line.split("&&") if part.strip().startswith("hybrid ")]
+
+
+@pytest.mark.parametrize("page, command", COMMANDS, ids=[f"{p.name}: {c}" for p, c in COMMANDS])
+def test_shell_examples_run(page, command, tmp_path, monkeypatch):
+    import shlex
+
+    from hybrid.cli import main
+
+    matplotlib.use("Agg")
+    monkeypatch.chdir(tmp_path)
+    argv = shlex.split(command.split("#", 1)[0])[1:]
+    assert main(argv) == 0, f"{page.name}: `{command}` failed"
