@@ -143,7 +143,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
                     out=args.out, scheduler=args.scheduler)
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
                                        "safety": not args.no_safety}))
-    print(f"wrote {args.out}/runs.csv, table.json, table.txt, histograms.png")
+    print(f"wrote {args.out}/runs.csv, table.csv, table.json, table.txt, histograms.png")
     return 0
 
 

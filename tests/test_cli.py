@@ -85,6 +85,7 @@ def test_campaign_command_writes_table_and_figures(tmp_path, capsys):
     assert "gain I_v" in capsys.readouterr().out
     assert json.loads((out / "table.json").read_text())["runs"] == 3
     assert (out / "histograms.png").stat().st_size > 10_000 and (out / "runs.csv").exists()
+    assert (out / "table.csv").read_text().startswith("metric,with_af,without_af")
     assert main(["campaign", "--runs", "3", "--workers", "1", "--scheduler", "tcp://x:1", "--out", str(out)]) == 2
 
 

@@ -238,6 +238,17 @@ def write_study(rows: list[dict[str, Any]], out: str | Path, meta: dict[str, Any
     table = summarize(rows)
     text = format_table(table)
     _atomic_write(out / "table.json", json.dumps({**meta, "table": table}, indent=2) + "\n")
+    lines = ["metric,with_af,without_af"]
+    for key in table["with_af"]:
+        lines.append(f"{key},{table['with_af'][key]},{table['without_af'][key]}")
+    for name in ("I_v", "I_w"):
+        g = table[f"gain_{name}"]
+        lines.append(f"gain_{name}_mean_of_per_run,{g['mean_of_per_run_gains']},")
+        lines.append(f"gain_{name}_mean_of_per_run_ci95,{g['ci95'][0]},{g['ci95'][1]}")
+        lines.append(f"gain_{name}_ratio_of_means,{g['ratio_of_means']},")
+        lines.append(f"gain_{name}_ratio_of_means_ci95,{g['ratio_ci95'][0]},{g['ratio_ci95'][1]}")
+    lines.append(f"paired_runs,{table['paired_runs']},")
+    _atomic_write(out / "table.csv", "\n".join(lines) + "\n")
     _atomic_write(out / "table.txt", text + "\n")
     study_figures(rows, out / "histograms.png")
     return text
