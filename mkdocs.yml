@@ -9,6 +9,7 @@ nav:
   - Semantics and simulator options: semantics.md
   - Model library: models.md
   - Navigation (the paper): navigation.md
+  - Navigation beyond the paper: navigation_beyond.md
   - Verification: verification.md
   - Performance: performance.md
   - API reference: api.md

@@ -140,9 +140,9 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.workers is not None and args.scheduler is not None:
         raise hybrid.ModelError("give --workers or --scheduler, not both")
     rows = campaign(args.runs, args.obstacles, args.seed, args.workers, not args.no_safety, args.t_final,
-                    out=args.out, scheduler=args.scheduler)
+                    out=args.out, scheduler=args.scheduler, moving=args.moving)
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
-                                       "safety": not args.no_safety}))
+                                       "safety": not args.no_safety, "moving": args.moving}))
     print(f"wrote {args.out}/runs.csv, table.csv, table.json, table.txt, histograms.png")
     return 0
 
@@ -227,6 +227,7 @@ def parser() -> argparse.ArgumentParser:
     camp.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     camp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler")
     camp.add_argument("--no-safety", action="store_true")
+    camp.add_argument("--moving", type=float, default=0.0, help="share of moving obstacles (0..1)")
     camp.add_argument("--t-final", type=float, default=200.0)
     camp.add_argument("--out", default="results/study", help="output directory")
     camp.set_defaults(run=cmd_campaign)

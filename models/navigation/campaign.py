@@ -29,9 +29,9 @@ FIELDS = ["run", "seed", "n_obstacles", "adaptive", "safety", "outcome", "reache
           "I_v", "I_w", "min_clearance", "path_length", "switches", "negative_v_fraction", "termination"]
 
 
-def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float) -> list[dict[str, Any]]:
+def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float = 0.0) -> list[dict[str, Any]]:
     """One environment (seed), run with and without the adaptive function."""
-    scenario = random_scenario(n_obstacles, seed)
+    scenario = random_scenario(n_obstacles, seed, moving=moving)
     rows = []
     for adaptive in (True, False):
         result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final)
@@ -61,14 +61,15 @@ def _load_finished(runs_dir: Path | None, n_runs: int) -> dict[int, list[dict[st
 
 def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | None = None, safety: bool = True,
              t_final: float = 200.0, out: str | Path | None = None, progress: bool = True,
-             scheduler: str | Any | None = None) -> list[dict[str, Any]]:
+             scheduler: str | Any | None = None, moving: float = 0.0) -> list[dict[str, Any]]:
     """Run k uses the environment of seed ``seed + k``.  Rows come back sorted by
     (run, adaptive), so the result does not depend on ``workers`` (default: all cores) or
     on the scheduler.  With ``out`` (a directory), every finished environment is written
     atomically to ``out/runs/run_<k>.json`` as it finishes, a rerun skips the environments
     already there (an interrupted campaign resumes), and ``out/runs.csv`` is written at the
     end.  ``scheduler``: the address of a Dask distributed scheduler (or a ``Client``) to run
-    on instead of the local process pool."""
+    on instead of the local process pool.  ``moving``: the share of moving obstacles
+    (``random_scenario(..., moving=...)``)."""
     workers = workers or os.cpu_count() or 1
     runs_dir = Path(out) / "runs" if out is not None else None
     if runs_dir is not None:
@@ -95,7 +96,7 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
             client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
             try:
                 futures = client.map(run_pair, [seed + k for k in todo], n_obstacles=n_obstacles, safety=safety,
-                                     t_final=t_final, pure=False)
+                                     t_final=t_final, moving=moving, pure=False)
                 index = {f.key: k for f, k in zip(futures, todo)}
                 for future in dask_completed(futures):
                     finished(index[future.key], future.result())
@@ -104,10 +105,10 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
                     client.close()
         elif workers == 1:
             for k in todo:
-                finished(k, run_pair(seed + k, n_obstacles, safety, t_final))
+                finished(k, run_pair(seed + k, n_obstacles, safety, t_final, moving))
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(run_pair, seed + k, n_obstacles, safety, t_final): k for k in todo}
+                futures = {pool.submit(run_pair, seed + k, n_obstacles, safety, t_final, moving): k for k in todo}
                 for future in as_completed(futures):
                     finished(futures[future], future.result())
     finally:
@@ -263,13 +264,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scheduler", default=None, help="address of a Dask scheduler")
     parser.add_argument("--t-final", type=float, default=200.0)
     parser.add_argument("--no-safety", action="store_true")
+    parser.add_argument("--moving", type=float, default=0.0, help="share of moving obstacles")
     parser.add_argument("--out", default="results/study", help="output directory (resumable)")
     args = parser.parse_args(argv)
     safety = not args.no_safety
     rows = campaign(args.runs, args.obstacles, args.seed, args.workers, safety, args.t_final, out=args.out,
-                    scheduler=args.scheduler)
+                    scheduler=args.scheduler, moving=args.moving)
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
-                                       "safety": safety}))
+                                       "safety": safety, "moving": args.moving}))
 
 
 if __name__ == "__main__":

@@ -127,7 +127,7 @@ def _adaptive_outputs() -> dict:
     }
 
 
-def _control_outputs(theta_d: str, distance: str, field: list[ca.SX], rates: dict, T: str) -> dict:
+def _control_outputs(theta_d: str, distance: str, field: list[ca.SX], rates: dict, T: str, sampled: bool) -> dict:
     """The one control law (eqs. 9-12, 14) and the exact derivatives of v and w."""
     F0, F1, F0d, F1d, F0dd, F1dd = field
     out = {
@@ -136,8 +136,10 @@ def _control_outputs(theta_d: str, distance: str, field: list[ca.SX], rates: dic
         "v_nom": f"vmax*exp(-Kv/{distance})*cos(theta_e)",
         **_adaptive_outputs(),
         "v": "v_nom + G_v",
-        "xd": "v*cos(th)",
-        "yd": "v*sin(th)",
+        # The applied velocity: the law itself, or the value held since the last sample.
+        "v_app": "v_hold" if sampled else "v",
+        "xd": "v_app*cos(th)",
+        "yd": "v_app*sin(th)",
         **rates["first"],
         "F0": F0, "F1": F1, "F0d": F0d, "F1d": F1d,
         "dtheta_d": "(F0*F1d - F1*F0d)/(F0**2 + F1**2)",
@@ -161,16 +163,27 @@ def _control_outputs(theta_d: str, distance: str, field: list[ca.SX], rates: dic
     return out
 
 
-def _flow(extra: dict | None = None) -> dict:
-    flow = {"x": "xd", "y": "yd", "th": "w", "sig": "1/T", "I_v": "abs(dv)", "I_w": "abs(dw)", "L": "abs(v)"}
+def _flow(extra: dict | None = None, sampled: bool = False) -> dict:
+    if sampled:
+        # Held controls: the indicators grow only at the samples (their jumps).
+        flow = {"x": "xd", "y": "yd", "th": "w_hold", "sig": "1/T", "L": "abs(v_hold)", "tau": "1"}
+    else:
+        flow = {"x": "xd", "y": "yd", "th": "w", "sig": "1/T", "I_v": "abs(dv)", "I_w": "abs(dw)", "L": "abs(v)"}
     flow.update(extra or {})
     return flow
 
 
-def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hybrid.Automaton:
+def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
+          sample_time: float | None = None) -> hybrid.Automaton:
     """The navigation automaton for a scenario; ``adaptive`` and ``safety`` switch the
     adaptive function and the safety mode.  The structure depends only on the number of
-    obstacles and the options, so scenarios of the same size share compiled functions."""
+    obstacles and the options, so scenarios of the same size share compiled functions.
+
+    ``sample_time`` makes the controller sampled-data: a clock ``tau`` triggers, every
+    ``sample_time`` seconds, the jump ``v_hold := v, w_hold := w`` and the robot moves with
+    the held controls in between; then eq. (3)'s F_j(t0 - dt) is literally the control held
+    when the event happens.  I_v, I_w then add up the jumps of the held controls."""
+    sampled = sample_time is not None
     p = scenario.params
     obstacles = scenario.obstacles
     sensor = math.isfinite(p.sensor)
@@ -180,8 +193,8 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hyb
         "first": {"dd": "-((xT - x)*xd + (yT - y)*yd)/hypot(xT - x, yT - y)"},
         "second": {},
     }
-    attraction_outputs = {**_obstacle_outputs(sensor, False), **_control_outputs("atan2(yT - y, xT - x)", "hypot(xT - x, yT - y)",
-                                                          _target_direction(), attraction_rates, "Tmax")}
+    attraction_outputs = {**_obstacle_outputs(sensor, False), **_control_outputs(
+        "atan2(yT - y, xT - x)", "hypot(xT - x, yT - y)", _target_direction(), attraction_rates, "Tmax", sampled)}
 
     def avoid_outputs(repulsive: bool) -> dict:
         own = {
@@ -204,29 +217,40 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hyb
             "second": {"xedd": "c_i*xdd + s_i*ydd", "yedd": "-s_i*xdd + c_i*ydd"},
         }
         return {**_obstacle_outputs(sensor, True), **own,
-                **_control_outputs("atan2(F1, F0) + Om", "d", field_exprs, rates, safety_T)}
+                **_control_outputs("atan2(F1, F0) + Om", "d", field_exprs, rates, safety_T, sampled)}
 
     modes = [
-        hybrid.Mode(ATTRACTION, _flow(), outputs=attraction_outputs),
-        hybrid.Mode(APPROACH, _flow(), outputs=avoid_outputs(False)),
-        hybrid.Mode(DEPART, _flow({"grow": "rho_g"}), outputs=avoid_outputs(True)),
+        hybrid.Mode(ATTRACTION, _flow(sampled=sampled), outputs=attraction_outputs),
+        hybrid.Mode(APPROACH, _flow(sampled=sampled), outputs=avoid_outputs(False)),
+        hybrid.Mode(DEPART, _flow({"grow": "rho_g"}, sampled), outputs=avoid_outputs(True)),
         hybrid.Mode(REACHED, {}, terminal=True),
     ]
 
-    event = {"v_pre": "v", "w_pre": "w", "adapt": "1"}  # every adaptation event (paper, §III-E)
+    # Every adaptation event (paper, §III-E) stores the controls applied just before it.
+    event = {"v_pre": "v_hold", "w_pre": "w_hold", "adapt": "1"} if sampled else {"v_pre": "v", "w_pre": "w", "adapt": "1"}
     chosen = "seg[j] <= 1 - hyst and abs(nearest - j) < 0.5 and Dmin < 1e5"
     transitions = []
     for mode in (ATTRACTION, APPROACH, DEPART):
         transitions.append(hybrid.Transition(mode, REACHED, "dT <= RT", priority=5, label="target reached"))
         # The parameter-adaptation block, at the instant of the event, in the new mode.
-        transitions.append(hybrid.Transition(
-            mode, mode, "abs(adapt - 1) < 0.5", priority=4, label="adapt v",
-            reset={"A_v": "v_pre - v_nom" if adaptive else "0", "A_w": "0", "sig": "0", "t0": "t", "adapt": "2",
-                   "I_v": "I_v + abs(v_nom + " + ("(v_pre - v_nom)" if adaptive else "0") + " - v_pre)"}))
-        transitions.append(hybrid.Transition(
-            mode, mode, "abs(adapt - 2) < 0.5", priority=4, label="adapt w",
-            reset={"A_w": "w_pre - w" if adaptive else "0", "adapt": "0",
-                   "I_w": "I_w + abs(w + " + ("(w_pre - w)" if adaptive else "0") + " - w_pre)"}))
+        adapt_v = {"A_v": "v_pre - v_nom" if adaptive else "0", "A_w": "0", "sig": "0", "t0": "t", "adapt": "2"}
+        adapt_w = {"A_w": "w_pre - w" if adaptive else "0", "adapt": "0"}
+        if not sampled:
+            # The applied control jumps here (by zero with the adaptive function); sampled, it
+            # only changes at the next sample, which counts the jump.
+            adapt_v["I_v"] = "I_v + abs(v_nom + " + ("(v_pre - v_nom)" if adaptive else "0") + " - v_pre)"
+            adapt_w["I_w"] = "I_w + abs(w + " + ("(w_pre - w)" if adaptive else "0") + " - w_pre)"
+        transitions.append(hybrid.Transition(mode, mode, "abs(adapt - 1) < 0.5", priority=4, label="adapt v",
+                                             reset=adapt_v))
+        transitions.append(hybrid.Transition(mode, mode, "abs(adapt - 2) < 0.5", priority=4, label="adapt w",
+                                             reset=adapt_w))
+        if sampled:
+            transitions.append(hybrid.Transition(
+                mode, mode, "tau >= dt", priority=6, label="sample",
+                # The first sample (t = 0) starts the controls; it is not a jump of them.
+                reset={"v_hold": "v", "w_hold": "w", "tau": "0",
+                       "I_v": "I_v + (abs(v - v_hold) if t > 0 else 0)",
+                       "I_w": "I_w + (abs(w - w_hold) if t > 0 else 0)"}))
     transitions.append(hybrid.Transition(
         ATTRACTION, APPROACH, chosen, priority=2, label="avoid obstacle j", foreach={"j": "oh"},
         reset={**event, "i": "j", "dir": "1 if yO[j] >= 0 else -1", "grow": "0"}))
@@ -249,13 +273,20 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True) -> hyb
     }
     if sensor:
         params["sensor"] = p.sensor
+    if sampled:
+        params["dt"] = float(sample_time)
     x0, y0, th0 = scenario.start
-    state = {s: 0.0 for s in STATES}
+    states = STATES + (["v_hold", "w_hold", "tau"] if sampled else [])
+    state = {s: 0.0 for s in states}
     state.update({"x": x0, "y": y0, "th": th0})
+    if sampled:
+        state["tau"] = float(sample_time)  # the first sample is taken at t = 0
     state.update({"i": 0, "dir": 1, "adapt": 0})
     options = ("adaptive" if adaptive else "no adaptive function") + (", safety mode" if safety else ", no safety mode")
+    if sampled:
+        options += f", controller sampled every {sample_time:g} s"
     return hybrid.Automaton(
         name=f"navigation_{len(obstacles)}",
         description=f"Reactive navigation among {len(obstacles)} elliptic obstacles ({options}, {p.field} field).",
-        states=STATES, discrete=DISCRETE, params=params, modes=modes, transitions=transitions,
+        states=states, discrete=DISCRETE, params=params, modes=modes, transitions=transitions,
         initial={"mode": ATTRACTION, "state": state})

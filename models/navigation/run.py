@@ -54,9 +54,9 @@ def clearance(scenario: Scenario, traj: hybrid.HybridTrajectory, spacing: float 
 
 
 def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final: float = 200.0,
-        **solver: Any) -> NavigationResult:
-    """Build, simulate and measure one scenario."""
-    model = build(scenario, adaptive=adaptive, safety=safety)
+        sample_time: float | None = None, **solver: Any) -> NavigationResult:
+    """Build, simulate and measure one scenario (``sample_time``: a sampled-data controller)."""
+    model = build(scenario, adaptive=adaptive, safety=safety, sample_time=sample_time)
     options = {**SOLVER, **solver}
     try:
         traj = hybrid.simulate(model, t_final, dense_output=True, **options)
@@ -65,11 +65,11 @@ def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final:
         traj.termination, traj.message = "error", str(exc)
     reached = traj.final_mode == REACHED
     end = traj.final_state
-    switches = sum(1 for jp in traj.jumps if jp.label not in ADAPT_LABELS and jp.target != REACHED)
+    switches = sum(1 for jp in traj.jumps if jp.label not in ADAPT_LABELS + ("sample",) and jp.target != REACHED)
     t_samples, clear = clearance(scenario, traj)
     min_clearance = float(np.min(clear)) if len(clear) else math.inf
     collided = min_clearance < 0
-    v = traj.output("v")
+    v = traj.output("v_app")
     flowing = np.isfinite(v)
     dt = np.diff(traj.t)
     neg = float(np.sum(dt[(v[:-1] < 0) & flowing[:-1]]) / traj.t[-1]) if traj.t[-1] > 0 else 0.0

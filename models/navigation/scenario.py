@@ -151,10 +151,14 @@ def bodies_overlap(o1: Obstacle, o2: Obstacle, samples: int = 72) -> bool:
 def random_scenario(n_obstacles: int, seed: int, params: Params | None = None,
                     start: tuple[float, float, float] = (1.0, 1.0, 0.0),
                     target: tuple[float, float] = (19.0, 19.0), box: tuple[float, float] = (3.0, 17.0),
-                    max_tries: int = 100_000) -> Scenario:
+                    max_tries: int = 100_000, moving: float = 0.0,
+                    speed: tuple[float, float] = (0.05, 0.2)) -> Scenario:
     """A random environment (docs/navigation.md): centres uniform in box², A ~ U[0.4, 1.2],
     B ~ U[0.2, A], omega ~ U[0, pi); an obstacle whose influence ellipse contains the
-    start or the target, or whose body overlaps another's, is drawn again."""
+    start or the target, or whose body overlaps another's, is drawn again.  With
+    ``moving`` > 0 each obstacle moves, with that probability, at a constant velocity of
+    uniform direction and a speed in ``speed`` (m/s); the motion is drawn from a separate
+    random stream, so the static layout of a seed is the same with or without motion."""
     params = params or Params()
     rng = np.random.default_rng(seed)
     obstacles: list[Obstacle] = []
@@ -173,4 +177,11 @@ def random_scenario(n_obstacles: int, seed: int, params: Params | None = None,
         if any(bodies_overlap(o, other) for other in obstacles):
             continue
         obstacles.append(o)
+    if moving > 0:
+        motion = np.random.default_rng([seed, 1])
+        moved = []
+        for o in obstacles:
+            moves, heading, v = motion.uniform() < moving, motion.uniform(0, 2 * math.pi), motion.uniform(*speed)
+            moved.append(replace(o, vx=float(v * math.cos(heading)), vy=float(v * math.sin(heading))) if moves else o)
+        obstacles = moved
     return Scenario(start=start, target=target, obstacles=tuple(obstacles), params=params)

@@ -1,0 +1,86 @@
+"""Navigation beyond the paper (issue 6): moving obstacles so far."""
+
+import math
+
+import numpy as np
+import pytest
+
+import hybrid
+from models.navigation import Obstacle, Scenario, build, random_scenario, run
+from models.navigation.geometry import obstacle_distance
+from models.navigation.model import APPROACH, REACHED
+
+CROSSING = Obstacle(14.0, 6.0, 0.8, 0.5, 0.3, vx=-0.15, vy=0.15)
+
+
+def test_a_moving_obstacle_crossing_the_path_is_avoided():
+    # Without it the robot's straight path meets the moving obstacle's body...
+    free = run(Scenario()).trajectory
+    t, _, _, x = free.resample(0.02)
+    path_clearance = obstacle_distance(CROSSING, x[:, 0], x[:, 1], t) - Scenario().params.R_R
+    assert path_clearance.min() < 0
+    # ...with it, the robot sees it coming (the centre is a function of t) and goes round.
+    result = run(Scenario(obstacles=(CROSSING,)))
+    assert result.outcome == "reached" and result.min_clearance >= 0
+    assert any(jp.target == APPROACH for jp in result.trajectory.jumps)
+
+
+def test_theta_d_rate_includes_the_obstacle_motion():
+    scenario = Scenario(obstacles=(CROSSING,))
+    model = build(scenario)
+    traj = run(scenario, rtol=1e-11, atol=1e-12).trajectory
+    h, checked = 1e-5, 0
+    for k in range(3, len(traj.t) - 3, 5):
+        t, j, mode = traj.t[k], traj.j[k], str(traj.mode[k])
+        if mode != APPROACH or not [s for s in traj._segments if s.j == j and s.t_start + 2 * h < t < s.t_end - 2 * h]:
+            continue
+        plus, minus = (hybrid.evaluate(model, mode, traj.at(t + s * h, j), t=t + s * h)["theta_d"] for s in (1, -1))
+        exact = hybrid.evaluate(model, mode, traj.at(t, j), t=t)["dtheta_d"]
+        assert math.remainder(plus - minus, 2 * math.pi) / (2 * h) == pytest.approx(exact, rel=1e-4, abs=1e-5)
+        checked += 1
+    assert checked >= 5
+
+
+def test_moving_share_keeps_the_static_layout():
+    still, moving = random_scenario(10, 3), random_scenario(10, 3, moving=0.5)
+    assert [(o.h, o.k, o.A, o.B) for o in still.obstacles] == [(o.h, o.k, o.A, o.B) for o in moving.obstacles]
+    speeds = [math.hypot(o.vx, o.vy) for o in moving.obstacles if o.vx or o.vy]
+    assert speeds and all(0.05 <= v <= 0.2 for v in speeds)
+
+
+def _path_gap(a, b):
+    ta, _, _, xa = a.trajectory.resample(0.05)
+    tb, _, _, xb = b.trajectory.resample(0.05)
+    grid = ta[ta <= min(ta[-1], tb[-1])]
+    return max(np.hypot(np.interp(grid, ta, xa[:, 0]) - np.interp(grid, tb, xb[:, 0]),
+                        np.interp(grid, ta, xa[:, 1]) - np.interp(grid, tb, xb[:, 1])))
+
+
+def test_sampled_control_converges_to_the_continuous_model():
+    scenario = random_scenario(10, seed=2)
+    continuous = run(scenario)
+    gaps, times = [], []
+    for dt in (0.1, 0.05, 0.01):
+        sampled = run(scenario, sample_time=dt)
+        assert sampled.outcome == "reached" and sampled.switches == continuous.switches
+        gaps.append(_path_gap(continuous, sampled))
+        times.append(abs(sampled.time_to_target - continuous.time_to_target))
+    assert gaps[0] > gaps[1] > gaps[2] and gaps[2] < 5e-3
+    assert times[0] > times[1] > times[2] and times[2] < 5e-3
+
+
+def test_sampled_controls_are_held_and_eq3_uses_the_held_control():
+    dt = 0.1
+    result = run(random_scenario(10, seed=2), sample_time=dt)
+    traj = result.trajectory
+    samples = [jp for jp in traj.jumps if jp.label == "sample"]
+    assert np.allclose(np.diff([jp.t for jp in samples])[:20], dt, atol=1e-9)
+    # Between two samples the applied controls do not change.
+    v_hold = traj.state("v_hold")
+    for before, after in zip(samples[:-1], samples[1:]):
+        between = (traj.t > before.t) & (traj.t < after.t)
+        if between.any():
+            assert np.ptp(v_hold[between]) == 0.0
+    # Eq. (3): the amplitude is the control held at the event (F_j(t0 - dt)) minus the new nominal one.
+    event = next(jp for jp in traj.jumps if jp.label == "obstacle passed")
+    assert event.post["v_pre"] == event.pre["v_hold"]
