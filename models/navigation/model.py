@@ -59,9 +59,10 @@ def _field(kind: str) -> tuple[list[ca.SX], ca.SX]:
     return [field[0], field[1], first[0], first[1], second[0], second[1]], field
 
 
-def _target_direction() -> list[ca.SX]:
-    """(x_T - x, y_T - y) and its first two time derivatives."""
-    x, y, xT, yT = hybrid.symbols("x y xT yT")
+def _target_direction(goal: tuple[str, str]) -> list[ca.SX]:
+    """(x_T - x, y_T - y) (the set-point: the target, or the current waypoint) and its first
+    two time derivatives."""
+    x, y, xT, yT = hybrid.symbols(f"x y {goal[0]} {goal[1]}")
     xd, yd, xdd, ydd = hybrid.symbols("xd yd xdd ydd")
     F = ca.vertcat(xT - x, yT - y)
     X, Xd, Xdd = ca.vertcat(x, y), ca.vertcat(xd, yd), ca.vertcat(xdd, ydd)
@@ -74,12 +75,13 @@ def _family(value: str) -> dict:
     return {"foreach": {"k": "oh"}, "value": value}
 
 
-def _obstacle_outputs(sensor: bool, avoiding: bool) -> dict:
+def _obstacle_outputs(sensor: bool, avoiding: bool, goal: tuple[str, str] = ("xT", "yT")) -> dict:
     """Per-obstacle geometry (output families over k) and the choice of the
     obstacle to avoid (Algorithm 1): the closest constrained one.  An obstacle
     becomes constrained when seg <= 1 - hyst and, once avoided, stays so until
     seg > 1: without that band a segment grazing an influence ellipse makes the
     choice flip at one instant, a Zeno chattering (docs/navigation.md)."""
+    gx, gy = goal
     out = {
         "cx": _family("oh[k] + ovx[k]*t"),
         "cy": _family("ok[k] + ovy[k]*t"),
@@ -90,8 +92,8 @@ def _obstacle_outputs(sensor: bool, avoiding: bool) -> dict:
         # The robot and the target in the influence ellipse's frame, scaled to the unit circle.
         "px": _family("(cos_o[k]*(x - cx[k]) + sin_o[k]*(y - cy[k]))/AI[k]"),
         "py": _family("(-sin_o[k]*(x - cx[k]) + cos_o[k]*(y - cy[k]))/BI[k]"),
-        "qx": _family("(cos_o[k]*(xT - cx[k]) + sin_o[k]*(yT - cy[k]))/AI[k]"),
-        "qy": _family("(-sin_o[k]*(xT - cx[k]) + cos_o[k]*(yT - cy[k]))/BI[k]"),
+        "qx": _family(f"(cos_o[k]*({gx} - cx[k]) + sin_o[k]*({gy} - cy[k]))/AI[k]"),
+        "qy": _family(f"(-sin_o[k]*({gx} - cx[k]) + cos_o[k]*({gy} - cy[k]))/BI[k]"),
         "ex": _family("qx[k] - px[k]"),
         "ey": _family("qy[k] - py[k]"),
         "foot": _family("min(max(-(px[k]*ex[k] + py[k]*ey[k])/(ex[k]**2 + ey[k]**2), 0), 1)"),
@@ -99,8 +101,8 @@ def _obstacle_outputs(sensor: bool, avoiding: bool) -> dict:
         "seg": _family("(px[k] + foot[k]*ex[k])**2 + (py[k] + foot[k]*ey[k])**2"),
         "D": _family("hypot(x - cx[k], y - cy[k])"),
         # Obstacle frame: X from the obstacle centre to the target.
-        "xO": _family("((x - cx[k])*(xT - cx[k]) + (y - cy[k])*(yT - cy[k]))/hypot(xT - cx[k], yT - cy[k])"),
-        "yO": _family("((y - cy[k])*(xT - cx[k]) - (x - cx[k])*(yT - cy[k]))/hypot(xT - cx[k], yT - cy[k])"),
+        "xO": _family(f"((x - cx[k])*({gx} - cx[k]) + (y - cy[k])*({gy} - cy[k]))/hypot({gx} - cx[k], {gy} - cy[k])"),
+        "yO": _family(f"((y - cy[k])*({gx} - cx[k]) - (x - cx[k])*({gy} - cy[k]))/hypot({gx} - cx[k], {gy} - cy[k])"),
     }
     perceived = " and D[k]*(1 - 1/sqrt(px[k]**2 + py[k]**2)) <= sensor" if sensor else ""
     if avoiding:
@@ -173,8 +175,11 @@ def _flow(extra: dict | None = None, sampled: bool = False) -> dict:
     return flow
 
 
+MAX_WAYPOINTS = 16
+
+
 def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
-          sample_time: float | None = None) -> hybrid.Automaton:
+          sample_time: float | None = None, waypoints: list[tuple[float, float]] | None = None) -> hybrid.Automaton:
     """The navigation automaton for a scenario; ``adaptive`` and ``safety`` switch the
     adaptive function and the safety mode.  The structure depends only on the number of
     obstacles and the options, so scenarios of the same size share compiled functions.
@@ -182,19 +187,29 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
     ``sample_time`` makes the controller sampled-data: a clock ``tau`` triggers, every
     ``sample_time`` seconds, the jump ``v_hold := v, w_hold := w`` and the robot moves with
     the held controls in between; then eq. (3)'s F_j(t0 - dt) is literally the control held
-    when the event happens.  I_v, I_w then add up the jumps of the held controls."""
+    when the event happens.  I_v, I_w then add up the jumps of the held controls.
+
+    ``waypoints`` (the planned mode, ``planner.plan``): the attraction set-point is the
+    current waypoint ``(wx[wp], wy[wp])`` instead of the target, the waypoint index ``wp``
+    advancing (an adaptation event) within ``Params.waypoint_radius`` of it; avoidance stays
+    active for what the plan did not foresee."""
     sampled = sample_time is not None
+    planned = waypoints is not None
+    goal = ("gx", "gy") if planned else ("xT", "yT")
+    goal_outputs = {"gx": "wx[wp]", "gy": "wy[wp]"} if planned else {}
     p = scenario.params
     obstacles = scenario.obstacles
     sensor = math.isfinite(p.sensor)
     field_exprs, _ = _field(p.field)
 
+    gx, gy = goal
     attraction_rates = {
-        "first": {"dd": "-((xT - x)*xd + (yT - y)*yd)/hypot(xT - x, yT - y)"},
+        "first": {"dd": f"-(({gx} - x)*xd + ({gy} - y)*yd)/hypot({gx} - x, {gy} - y)"},
         "second": {},
     }
-    attraction_outputs = {**_obstacle_outputs(sensor, False), **_control_outputs(
-        "atan2(yT - y, xT - x)", "hypot(xT - x, yT - y)", _target_direction(), attraction_rates, "Tmax", sampled)}
+    attraction_outputs = {**goal_outputs, **_obstacle_outputs(sensor, False, goal), **_control_outputs(
+        f"atan2({gy} - y, {gx} - x)", f"hypot({gx} - x, {gy} - y)", _target_direction(goal), attraction_rates,
+        "Tmax", sampled)}
 
     def avoid_outputs(repulsive: bool) -> dict:
         own = {
@@ -216,7 +231,7 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
                       "dd": "((x - ho)*(xd - hd) + (y - ko)*(yd - kd))/d"},
             "second": {"xedd": "c_i*xdd + s_i*ydd", "yedd": "-s_i*xdd + c_i*ydd"},
         }
-        return {**_obstacle_outputs(sensor, True), **own,
+        return {**goal_outputs, **_obstacle_outputs(sensor, True, goal), **own,
                 **_control_outputs("atan2(F1, F0) + Om", "d", field_exprs, rates, safety_T, sampled)}
 
     modes = [
@@ -262,6 +277,11 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
                                              label="no constrained obstacle", reset=dict(event)))
     transitions.append(hybrid.Transition(APPROACH, DEPART, "xO[i] > 0", priority=1, label="obstacle passed",
                                          reset={**event, "grow": "0"}))
+    if planned:
+        for mode in (ATTRACTION, APPROACH, DEPART):
+            # A new set-point is an adaptation event (paper, §II-D, case 2).
+            transitions.append(hybrid.Transition(mode, mode, "hypot(gx - x, gy - y) <= RW and wp < nw - 1.5",
+                                                 priority=7, label="next waypoint", reset={**event, "wp": "wp + 1"}))
 
     params = {
         "xT": scenario.target[0], "yT": scenario.target[1], "RT": p.R_T, "RR": p.R_R, "margin": p.margin,
@@ -275,6 +295,13 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
         params["sensor"] = p.sensor
     if sampled:
         params["dt"] = float(sample_time)
+    if planned:
+        if not 1 <= len(waypoints) <= MAX_WAYPOINTS:
+            raise ValueError(f"build: 1 to {MAX_WAYPOINTS} waypoints, got {len(waypoints)}")
+        # Padded to a fixed length so that every plan shares one compiled automaton.
+        padded = list(waypoints) + [waypoints[-1]] * (MAX_WAYPOINTS - len(waypoints))
+        params.update(wx=[float(p[0]) for p in padded], wy=[float(p[1]) for p in padded],
+                      nw=float(len(waypoints)), RW=p.waypoint_radius)
     x0, y0, th0 = scenario.start
     states = STATES + (["v_hold", "w_hold", "tau"] if sampled else [])
     state = {s: 0.0 for s in states}
@@ -282,11 +309,15 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
     if sampled:
         state["tau"] = float(sample_time)  # the first sample is taken at t = 0
     state.update({"i": 0, "dir": 1, "adapt": 0})
+    if planned:
+        state["wp"] = 0
     options = ("adaptive" if adaptive else "no adaptive function") + (", safety mode" if safety else ", no safety mode")
     if sampled:
         options += f", controller sampled every {sample_time:g} s"
+    if planned:
+        options += f", planned path of {len(waypoints)} waypoints"
     return hybrid.Automaton(
         name=f"navigation_{len(obstacles)}",
         description=f"Reactive navigation among {len(obstacles)} elliptic obstacles ({options}, {p.field} field).",
-        states=states, discrete=DISCRETE, params=params, modes=modes, transitions=transitions,
+        states=states, discrete=DISCRETE + (["wp"] if planned else []), params=params, modes=modes, transitions=transitions,
         initial={"mode": ATTRACTION, "state": state})

@@ -14,7 +14,9 @@ from .geometry import obstacle_distance
 from .model import ADAPT_LABELS, REACHED, build
 from .scenario import Scenario
 
-SOLVER = {"method": "LSODA", "rtol": 1e-7, "atol": 1e-9}
+# A jump chain at one instant can hold several adaptation events of three jumps each (event,
+# adapt v, adapt w): the Zeno monitor's window is widened so that only real chattering counts.
+SOLVER = {"method": "LSODA", "rtol": 1e-7, "atol": 1e-9, "zeno_window": 30}
 
 
 @dataclass
@@ -54,9 +56,15 @@ def clearance(scenario: Scenario, traj: hybrid.HybridTrajectory, spacing: float 
 
 
 def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final: float = 200.0,
-        sample_time: float | None = None, **solver: Any) -> NavigationResult:
-    """Build, simulate and measure one scenario (``sample_time``: a sampled-data controller)."""
-    model = build(scenario, adaptive=adaptive, safety=safety, sample_time=sample_time)
+        sample_time: float | None = None, planned: bool = False, **solver: Any) -> NavigationResult:
+    """Build, simulate and measure one scenario (``sample_time``: a sampled-data controller;
+    ``planned``: follow the visibility-graph plan of the known environment)."""
+    waypoints = None
+    if planned:
+        from .planner import plan
+
+        waypoints = plan(scenario)
+    model = build(scenario, adaptive=adaptive, safety=safety, sample_time=sample_time, waypoints=waypoints)
     options = {**SOLVER, **solver}
     try:
         traj = hybrid.simulate(model, t_final, dense_output=True, **options)
@@ -65,7 +73,8 @@ def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final:
         traj.termination, traj.message = "error", str(exc)
     reached = traj.final_mode == REACHED
     end = traj.final_state
-    switches = sum(1 for jp in traj.jumps if jp.label not in ADAPT_LABELS + ("sample",) and jp.target != REACHED)
+    switches = sum(1 for jp in traj.jumps if jp.label not in ADAPT_LABELS + ("sample", "next waypoint")
+                   and jp.target != REACHED)
     t_samples, clear = clearance(scenario, traj)
     min_clearance = float(np.min(clear)) if len(clear) else math.inf
     collided = min_clearance < 0

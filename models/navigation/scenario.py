@@ -65,6 +65,7 @@ class Params:
     sensor: float = math.inf  # sensor range (inf: every obstacle is perceived)
     hysteresis: float = 0.01  # constrained at seg <= 1 - hysteresis, released at seg > 1 (our choice)
     switch_distance: float = 0.05  # another obstacle must be closer by this to take over, m (our choice)
+    waypoint_radius: float = 0.5  # planned mode: the next waypoint is taken within this distance, m
     field: str = "scaled"     # limit-cycle field: "scaled" (default) or "printed" (eq. 7-8 as printed)
 
     def __post_init__(self) -> None:
