@@ -135,14 +135,15 @@ def cmd_navigate(args: argparse.Namespace) -> int:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    from models.navigation.campaign import campaign, write_study
+    from models.navigation.campaign import LABELS, campaign, write_study
 
     if args.workers is not None and args.scheduler is not None:
         raise hybrid.ModelError("give --workers or --scheduler, not both")
     rows = campaign(args.runs, args.obstacles, args.seed, args.workers, not args.no_safety, args.t_final,
-                    out=args.out, scheduler=args.scheduler, moving=args.moving)
+                    out=args.out, scheduler=args.scheduler, moving=args.moving, compare=args.compare)
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
-                                       "safety": not args.no_safety, "moving": args.moving}))
+                                       "safety": not args.no_safety, "moving": args.moving, "compare": args.compare},
+                      LABELS[args.compare]))
     print(f"wrote {args.out}/runs.csv, table.csv, table.json, table.txt, histograms.png")
     return 0
 
@@ -228,6 +229,8 @@ def parser() -> argparse.ArgumentParser:
     camp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler")
     camp.add_argument("--no-safety", action="store_true")
     camp.add_argument("--moving", type=float, default=0.0, help="share of moving obstacles (0..1)")
+    camp.add_argument("--compare", choices=["adaptive", "planned"], default="adaptive",
+                      help="adaptive: with/without AF (default); planned: planned vs reactive, both with AF")
     camp.add_argument("--t-final", type=float, default=200.0)
     camp.add_argument("--out", default="results/study", help="output directory")
     camp.set_defaults(run=cmd_campaign)

@@ -84,3 +84,62 @@ def test_sampled_controls_are_held_and_eq3_uses_the_held_control():
     # Eq. (3): the amplitude is the control held at the event (F_j(t0 - dt)) minus the new nominal one.
     event = next(jp for jp in traj.jumps if jp.label == "obstacle passed")
     assert event.post["v_pre"] == event.pre["v_hold"]
+
+
+from models.navigation.planner import path_length, plan, segments_clear, visibility_graph  # noqa: E402
+
+
+def _segments(scenario, waypoints):
+    points = np.array([scenario.start[:2]] + list(waypoints))
+    return points[:-1], points[1:]
+
+
+def test_planned_path_is_collision_free():
+    for seed in range(5):
+        scenario = random_scenario(10, seed)
+        waypoints = plan(scenario)
+        assert waypoints[-1] == scenario.target
+        a, b = _segments(scenario, waypoints)
+        assert segments_clear(scenario, a, b).all()  # it does not even touch an influence ellipse
+        # ...so the robot disc following it clears every body (by most of the margin; the
+        # influence ellipse is not the exact offset curve of the body, so not by all of it).
+        s = np.linspace(0, 1, 400)
+        for p, q in zip(a, b):
+            x, y = p[0] + s * (q[0] - p[0]), p[1] + s * (q[1] - p[1])
+            for o in scenario.obstacles:
+                assert np.min(obstacle_distance(o, x, y)) - scenario.params.R_R > 0.5 * scenario.params.margin
+
+
+def test_planned_path_is_no_longer_than_brute_force_on_small_scenes():
+    import networkx as nx
+
+    for seed in range(4):
+        scenario = random_scenario(2, seed)
+        graph = visibility_graph(scenario, per_obstacle=6)
+        start, target = tuple(map(float, scenario.start[:2])), tuple(map(float, scenario.target))
+        brute = min(sum(graph[u][v]["weight"] for u, v in zip(p, p[1:]))
+                    for p in nx.all_simple_paths(graph, start, target))
+        assert path_length(scenario, plan(scenario, per_obstacle=6)) <= brute + 1e-9
+
+
+def test_planned_mode_follows_the_waypoints_with_adaptation_events():
+    scenario = random_scenario(10, seed=2)
+    waypoints = plan(scenario)
+    result = run(scenario, planned=True)
+    assert result.outcome == "reached" and result.min_clearance > 0
+    changes = [jp for jp in result.trajectory.jumps if jp.label == "next waypoint"]
+    assert [jp.post["wp"] for jp in changes] == list(range(1, len(waypoints)))
+    for jp in changes:  # each waypoint change triggers the parameter-adaptation chain
+        after = [k for k in result.trajectory.jumps if k.t == jp.t and k.label in ("adapt v", "adapt w")]
+        assert len(after) >= 2
+    reactive = run(scenario)
+    assert result.path_length < reactive.path_length and result.I_w < reactive.I_w
+
+
+def test_avoidance_stays_active_for_what_the_plan_did_not_foresee():
+    scenario = Scenario(obstacles=(Obstacle(10.0, 10.0, 1.0, 1.0),))
+    blind = plan(Scenario())  # planned without the obstacle: straight to the target
+    assert blind == [scenario.target]
+    result = run(scenario, waypoints=blind)
+    assert result.outcome == "reached" and result.min_clearance >= 0
+    assert any(jp.target == APPROACH for jp in result.trajectory.jumps)

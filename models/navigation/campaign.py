@@ -25,18 +25,30 @@ from tqdm import tqdm
 from .run import run
 from .scenario import random_scenario
 
-FIELDS = ["run", "seed", "n_obstacles", "adaptive", "safety", "outcome", "reached", "collided", "time_to_target",
+FIELDS = ["run", "seed", "n_obstacles", "variant", "adaptive", "planned", "safety", "outcome", "reached", "collided", "time_to_target",
           "I_v", "I_w", "min_clearance", "path_length", "switches", "negative_v_fraction", "termination"]
 
 
-def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float = 0.0) -> list[dict[str, Any]]:
-    """One environment (seed), run with and without the adaptive function."""
+LABELS = {"adaptive": ("with AF", "without AF"), "planned": ("planned", "reactive")}
+
+
+def variant(row: dict[str, Any]) -> bool:
+    """The side of the pair a row is on (True: with AF, or planned)."""
+    return bool(row.get("variant", row["adaptive"]))
+
+
+def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float = 0.0,
+             compare: str = "adaptive") -> list[dict[str, Any]]:
+    """One environment (seed), run twice: with and without the adaptive function
+    (``compare="adaptive"``), or planned and reactive, both with it (``"planned"``)."""
     scenario = random_scenario(n_obstacles, seed, moving=moving)
     rows = []
-    for adaptive in (True, False):
-        result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final)
+    for side in (True, False):
+        adaptive, planned = (side, False) if compare == "adaptive" else (True, side)
+        result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final, planned=planned)
         row = {k: v for k, v in result.row().items() if k in FIELDS}
-        row.update(seed=seed, n_obstacles=n_obstacles, adaptive=adaptive, safety=safety)
+        row.update(seed=seed, n_obstacles=n_obstacles, variant=side, adaptive=adaptive, planned=planned,
+                   safety=safety)
         rows.append(row)
     return rows
 
@@ -61,7 +73,8 @@ def _load_finished(runs_dir: Path | None, n_runs: int) -> dict[int, list[dict[st
 
 def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | None = None, safety: bool = True,
              t_final: float = 200.0, out: str | Path | None = None, progress: bool = True,
-             scheduler: str | Any | None = None, moving: float = 0.0) -> list[dict[str, Any]]:
+             scheduler: str | Any | None = None, moving: float = 0.0,
+             compare: str = "adaptive") -> list[dict[str, Any]]:
     """Run k uses the environment of seed ``seed + k``.  Rows come back sorted by
     (run, adaptive), so the result does not depend on ``workers`` (default: all cores) or
     on the scheduler.  With ``out`` (a directory), every finished environment is written
@@ -69,7 +82,10 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
     already there (an interrupted campaign resumes), and ``out/runs.csv`` is written at the
     end.  ``scheduler``: the address of a Dask distributed scheduler (or a ``Client``) to run
     on instead of the local process pool.  ``moving``: the share of moving obstacles
-    (``random_scenario(..., moving=...)``)."""
+    (``random_scenario(..., moving=...)``).  ``compare``: ``"adaptive"`` (with / without the
+    adaptive function) or ``"planned"`` (the planned mode against the reactive one)."""
+    if compare not in LABELS:
+        raise ValueError(f"campaign: compare is one of {', '.join(LABELS)}")
     workers = workers or os.cpu_count() or 1
     runs_dir = Path(out) / "runs" if out is not None else None
     if runs_dir is not None:
@@ -96,7 +112,7 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
             client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
             try:
                 futures = client.map(run_pair, [seed + k for k in todo], n_obstacles=n_obstacles, safety=safety,
-                                     t_final=t_final, moving=moving, pure=False)
+                                     t_final=t_final, moving=moving, compare=compare, pure=False)
                 index = {f.key: k for f, k in zip(futures, todo)}
                 for future in dask_completed(futures):
                     finished(index[future.key], future.result())
@@ -105,16 +121,17 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
                     client.close()
         elif workers == 1:
             for k in todo:
-                finished(k, run_pair(seed + k, n_obstacles, safety, t_final, moving))
+                finished(k, run_pair(seed + k, n_obstacles, safety, t_final, moving, compare))
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(run_pair, seed + k, n_obstacles, safety, t_final, moving): k for k in todo}
+                futures = {pool.submit(run_pair, seed + k, n_obstacles, safety, t_final, moving, compare): k
+                           for k in todo}
                 for future in as_completed(futures):
                     finished(futures[future], future.result())
     finally:
         bar.close()
     rows = [row for k in sorted(pairs) for row in pairs[k]]
-    rows.sort(key=lambda r: (r["run"], not r["adaptive"]))
+    rows.sort(key=lambda r: (r["run"], not variant(r)))
     if out is not None:
         from io import StringIO
 
@@ -141,9 +158,9 @@ def summarize(rows: list[dict[str, Any]], bootstrap: int = 2000, seed: int = 0) 
     the target, as the mean of per-run gains and as the ratio of means, with 95 % CIs
     (normal for the mean, a seeded bootstrap for the ratio of means)."""
     table: dict[str, Any] = {}
-    for adaptive in (True, False):
-        sel = [r for r in rows if r["adaptive"] == adaptive]
-        key = "with_af" if adaptive else "without_af"
+    for side in (True, False):
+        sel = [r for r in rows if variant(r) == side]
+        key = "with_af" if side else "without_af"
         reached = [r for r in sel if r["reached"] and not r["collided"]]
         table[key] = {
             "runs": len(sel),
@@ -156,10 +173,14 @@ def summarize(rows: list[dict[str, Any]], bootstrap: int = 2000, seed: int = 0) 
             "mean_I_v": float(np.mean([r["I_v"] for r in reached])) if reached else math.nan,
             "mean_I_w": float(np.mean([r["I_w"] for r in reached])) if reached else math.nan,
             "mean_switches": float(np.mean([r["switches"] for r in sel])) if sel else math.nan,
+            "mean_path_length": float(np.mean([float(r["path_length"]) for r in reached])) if reached and
+            "path_length" in reached[0] else math.nan,
+            "mean_min_clearance": float(np.mean([float(r["min_clearance"]) for r in sel])) if sel and
+            "min_clearance" in sel[0] else math.nan,
         }
     pairs: dict[int, dict[bool, dict[str, Any]]] = {}
     for r in rows:
-        pairs.setdefault(r["run"], {})[r["adaptive"]] = r
+        pairs.setdefault(r["run"], {})[variant(r)] = r
     both = [p for p in pairs.values() if len(p) == 2 and all(p[a]["reached"] and not p[a]["collided"] for a in p)]
     table["paired_runs"] = len(both)
     rng = np.random.default_rng(seed)
@@ -181,27 +202,29 @@ def summarize(rows: list[dict[str, Any]], bootstrap: int = 2000, seed: int = 0) 
     return table
 
 
-def format_table(table: dict[str, Any]) -> str:
+def format_table(table: dict[str, Any], labels: tuple[str, str] = LABELS["adaptive"]) -> str:
     a, b = table["with_af"], table["without_af"]
-    lines = [f"{'':28}{'with AF':>12}{'without AF':>12}"]
+    lines = [f"{'':28}{labels[0]:>12}{labels[1]:>12}"]
     for key, label, fmt in (("runs", "runs", "{:.0f}"), ("success_rate", "success rate", "{:.3f}"),
                             ("collisions", "collisions", "{:.0f}"), ("timeouts", "timeouts", "{:.0f}"),
                             ("stuck", "stuck (Zeno/blocked)", "{:.0f}"),
                             ("mean_time_to_target", "mean time to target [s]", "{:.2f}"),
                             ("mean_I_v", "mean I_v", "{:.4f}"), ("mean_I_w", "mean I_w", "{:.4f}"),
-                            ("mean_switches", "mean switches", "{:.2f}")):
+                            ("mean_switches", "mean switches", "{:.2f}"),
+                            ("mean_path_length", "mean path length [m]", "{:.2f}"),
+                            ("mean_min_clearance", "mean min clearance [m]", "{:.3f}")):
         lines.append(f"{label:28}{fmt.format(a[key]):>12}{fmt.format(b[key]):>12}")
     lines.append(f"paired runs (both reached): {table['paired_runs']}")
     for name in ("I_v", "I_w"):
         g = table[f"gain_{name}"]
-        lines.append(f"gain {name}: mean of per-run gains {100 * g['mean_of_per_run_gains']:.1f} % "
+        lines.append(f"gain {name} ({labels[0]} over {labels[1]}): mean of per-run gains {100 * g['mean_of_per_run_gains']:.1f} % "
                      f"(95 % CI {100 * g['ci95'][0]:.1f} to {100 * g['ci95'][1]:.1f}); ratio of means "
                      f"{100 * g['ratio_of_means']:.1f} % (95 % CI {100 * g['ratio_ci95'][0]:.1f} to "
                      f"{100 * g['ratio_ci95'][1]:.1f})")
     return "\n".join(lines)
 
 
-def study_figures(rows: list[dict[str, Any]], path: str | Path) -> None:
+def study_figures(rows: list[dict[str, Any]], path: str | Path, labels: tuple[str, str] = LABELS["adaptive"]) -> None:
     """Histograms of I_v and I_w with and without the adaptive function, and of the
     paired differences, over the environments where both runs succeeded."""
     import matplotlib
@@ -211,7 +234,7 @@ def study_figures(rows: list[dict[str, Any]], path: str | Path) -> None:
 
     pairs: dict[int, dict[bool, dict[str, Any]]] = {}
     for r in rows:
-        pairs.setdefault(r["run"], {})[r["adaptive"]] = r
+        pairs.setdefault(r["run"], {})[variant(r)] = r
     both = [p for p in pairs.values() if len(p) == 2 and all(p[a]["reached"] and not p[a]["collided"] for a in p)]
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
     for col, name in enumerate(("I_v", "I_w")):
@@ -219,25 +242,26 @@ def study_figures(rows: list[dict[str, Any]], path: str | Path) -> None:
         b = np.array([p[False][name] for p in both])
         top = np.percentile(np.concatenate([a, b]), 99) if len(both) else 1.0
         bins = np.linspace(0, top, 40)
-        axes[0, col].hist(b, bins=bins, alpha=0.6, label="without AF")
-        axes[0, col].hist(a, bins=bins, alpha=0.6, label="with AF")
+        axes[0, col].hist(b, bins=bins, alpha=0.6, label=labels[1])
+        axes[0, col].hist(a, bins=bins, alpha=0.6, label=labels[0])
         axes[0, col].set_xlabel(f"{name} (99th percentile and below)")
         axes[0, col].legend()
         diff = b - a
         axes[1, col].hist(np.clip(diff, *np.percentile(diff, [1, 99])) if len(diff) else diff, bins=40, color="C2")
         axes[1, col].axvline(0, color="k", lw=0.8)
-        axes[1, col].set_xlabel(f"paired difference {name}(without AF) - {name}(with AF)")
+        axes[1, col].set_xlabel(f"paired difference {name}({labels[1]}) - {name}({labels[0]})")
     fig.suptitle(f"{len(both)} environments where both runs reached the target")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
-def write_study(rows: list[dict[str, Any]], out: str | Path, meta: dict[str, Any]) -> str:
-    """Save the table (JSON and text) and the figures of a finished study; return the text."""
+def write_study(rows: list[dict[str, Any]], out: str | Path, meta: dict[str, Any],
+                labels: tuple[str, str] = LABELS["adaptive"]) -> str:
+    """Save the table (CSV, JSON and text) and the figures of a finished study; return the text."""
     out = Path(out)
     table = summarize(rows)
-    text = format_table(table)
+    text = format_table(table, labels)
     _atomic_write(out / "table.json", json.dumps({**meta, "table": table}, indent=2) + "\n")
     lines = ["metric,with_af,without_af"]
     for key in table["with_af"]:
@@ -251,7 +275,7 @@ def write_study(rows: list[dict[str, Any]], out: str | Path, meta: dict[str, Any
     lines.append(f"paired_runs,{table['paired_runs']},")
     _atomic_write(out / "table.csv", "\n".join(lines) + "\n")
     _atomic_write(out / "table.txt", text + "\n")
-    study_figures(rows, out / "histograms.png")
+    study_figures(rows, out / "histograms.png", labels)
     return text
 
 
@@ -265,13 +289,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--t-final", type=float, default=200.0)
     parser.add_argument("--no-safety", action="store_true")
     parser.add_argument("--moving", type=float, default=0.0, help="share of moving obstacles")
+    parser.add_argument("--compare", choices=sorted(LABELS), default="adaptive",
+                        help="adaptive: with/without AF; planned: planned vs reactive (both with AF)")
     parser.add_argument("--out", default="results/study", help="output directory (resumable)")
     args = parser.parse_args(argv)
     safety = not args.no_safety
     rows = campaign(args.runs, args.obstacles, args.seed, args.workers, safety, args.t_final, out=args.out,
-                    scheduler=args.scheduler, moving=args.moving)
+                    scheduler=args.scheduler, moving=args.moving, compare=args.compare)
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
-                                       "safety": safety, "moving": args.moving}))
+                                       "safety": safety, "moving": args.moving, "compare": args.compare},
+                      LABELS[args.compare]))
 
 
 if __name__ == "__main__":

@@ -221,8 +221,9 @@ def study_histograms(out: Path, rows_csv: Path = STUDY) -> bool:
     rows = []
     with open(rows_csv) as handle:
         for row in csv.DictReader(handle):
-            for key in ("reached", "collided", "adaptive", "safety"):
-                row[key] = row[key] == "True"
+            for key in ("reached", "collided", "adaptive", "safety", "variant", "planned"):
+                if key in row:
+                    row[key] = row[key] == "True"
             for key in ("run", "seed", "switches"):
                 row[key] = int(row[key])
             for key in ("I_v", "I_w", "time_to_target", "min_clearance"):

@@ -56,11 +56,12 @@ def clearance(scenario: Scenario, traj: hybrid.HybridTrajectory, spacing: float 
 
 
 def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final: float = 200.0,
-        sample_time: float | None = None, planned: bool = False, **solver: Any) -> NavigationResult:
+        sample_time: float | None = None, planned: bool = False,
+        waypoints: list[tuple[float, float]] | None = None, **solver: Any) -> NavigationResult:
     """Build, simulate and measure one scenario (``sample_time``: a sampled-data controller;
-    ``planned``: follow the visibility-graph plan of the known environment)."""
-    waypoints = None
-    if planned:
+    ``planned``: follow the visibility-graph plan of the known environment; ``waypoints``: follow
+    these instead, e.g. a plan made without some obstacles)."""
+    if planned and waypoints is None:
         from .planner import plan
 
         waypoints = plan(scenario)
