@@ -175,7 +175,8 @@ def summarize(rows: list[dict[str, Any]], bootstrap: int = 2000, seed: int = 0) 
             "mean_switches": float(np.mean([r["switches"] for r in sel])) if sel else math.nan,
             "mean_path_length": float(np.mean([float(r["path_length"]) for r in reached])) if reached and
             "path_length" in reached[0] else math.nan,
-            "mean_min_clearance": float(np.mean([float(r["min_clearance"]) for r in sel])) if sel and
+            "mean_min_clearance": float(np.mean([c for c in (float(r["min_clearance"]) for r in sel)
+                                                 if math.isfinite(c)] or [math.nan])) if sel and
             "min_clearance" in sel[0] else math.nan,
         }
     pairs: dict[int, dict[bool, dict[str, Any]]] = {}
