@@ -27,6 +27,7 @@ FIG6 = Path(__file__).resolve().parent / "fig6_scenario.json"
 COLLISION = Path(__file__).resolve().parent / "collision_scene.json"
 DOCS_FIGURES = Path(__file__).resolve().parents[2] / "docs" / "figures"
 STUDY = Path(__file__).resolve().parents[2] / "results" / "study_safety" / "runs.csv"
+PLANNED = Path(__file__).resolve().parents[2] / "results" / "study_planned" / "runs.csv"
 
 
 def directions(result) -> set[float]:
@@ -209,7 +210,8 @@ def fig6_and_7(out: Path) -> dict:
     return found
 
 
-def study_histograms(out: Path, rows_csv: Path = STUDY) -> bool:
+def study_histograms(out: Path, rows_csv: Path = STUDY, name: str = "nav_study_histograms.png",
+                     labels: tuple[str, str] = ("with AF", "without AF")) -> bool:
     """The study's histograms, from its saved per-run rows (the study itself takes minutes:
     ``hybrid campaign``); False when no study has been saved."""
     import csv
@@ -229,7 +231,7 @@ def study_histograms(out: Path, rows_csv: Path = STUDY) -> bool:
             for key in ("I_v", "I_w", "time_to_target", "min_clearance"):
                 row[key] = float(row[key])
             rows.append(row)
-    study_figures(rows, out / "nav_study_histograms.png")
+    study_figures(rows, out / name, labels)
     return True
 
 
@@ -256,8 +258,12 @@ def make_all(out: Path, search_fig6: bool = False, search_collision_again: bool 
             if search_collision_again or not COLLISION.exists():
                 search_collision()
             collision_figure(out)
-        elif not study_histograms(out):
-            print(f"no saved study at {STUDY}: run `hybrid campaign --out results/study_safety` for its histograms")
+        else:
+            if not study_histograms(out):
+                print(f"no saved study at {STUDY}: run `hybrid campaign --out results/study_safety` for its histograms")
+            if not study_histograms(out, PLANNED, "nav_planned_histograms.png", ("planned", "reactive")):
+                print(f"no saved study at {PLANNED}: run `hybrid campaign --compare planned --out "
+                      "results/study_planned` for its histograms")
     return seeds
 
 
