@@ -229,8 +229,9 @@ def parser() -> argparse.ArgumentParser:
     camp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler")
     camp.add_argument("--no-safety", action="store_true")
     camp.add_argument("--moving", type=float, default=0.0, help="share of moving obstacles (0..1)")
-    camp.add_argument("--compare", choices=["adaptive", "planned"], default="adaptive",
-                      help="adaptive: with/without AF (default); planned: planned vs reactive, both with AF")
+    camp.add_argument("--compare", choices=["adaptive", "planned", "perceived"], default="adaptive",
+                      help="adaptive: with/without AF (default); planned: planned vs reactive; perceived: "
+                           "perceived vs known obstacles (both with AF)")
     camp.add_argument("--t-final", type=float, default=200.0)
     camp.add_argument("--out", default="results/study", help="output directory")
     camp.set_defaults(run=cmd_campaign)

@@ -143,3 +143,55 @@ def test_avoidance_stays_active_for_what_the_plan_did_not_foresee():
     result = run(scenario, waypoints=blind)
     assert result.outcome == "reached" and result.min_clearance >= 0
     assert any(jp.target == APPROACH for jp in result.trajectory.jumps)
+
+
+from models.navigation.perception import RangeSensor, fit_ellipse, run_perceived  # noqa: E402
+
+TRUE = Obstacle(5.0, 6.0, 1.2, 0.4, 0.7)
+
+
+def _scan_around(obstacle, sigma, seed=0, positions=8):
+    sensor = RangeSensor(beams=72, max_range=3.0, sigma=sigma, seed=seed)
+    xs, ys = [], []
+    for a in np.linspace(0, 2 * math.pi, positions, endpoint=False):
+        hx, hy, idx, _ = sensor.scan([obstacle], obstacle.h + 2.2 * math.cos(a), obstacle.k + 2.2 * math.sin(a), 0.0, 0.0)
+        xs.extend(hx)
+        ys.extend(hy)
+    return np.array(xs), np.array(ys)
+
+
+def test_ellipse_fit_recovers_a_known_ellipse_from_noiseless_hits():
+    x, y = _scan_around(TRUE, sigma=0.0)
+    assert len(x) > 30
+    h, k, A, B, omega = fit_ellipse(x, y)
+    assert max(abs(h - TRUE.h), abs(k - TRUE.k), abs(A - TRUE.A), abs(B - TRUE.B)) < 1e-6
+    assert abs(math.remainder(omega - TRUE.omega, math.pi)) < 1e-6
+    # One side only (an arc of the ellipse) is enough without noise.
+    t = np.linspace(0.3, 2.5, 25)
+    c, s = math.cos(TRUE.omega), math.sin(TRUE.omega)
+    ax, ay = TRUE.A * np.cos(t), TRUE.B * np.sin(t)
+    arc = fit_ellipse(TRUE.h + c * ax - s * ay, TRUE.k + s * ax + c * ay)
+    assert max(abs(arc[0] - TRUE.h), abs(arc[2] - TRUE.A), abs(arc[3] - TRUE.B)) < 1e-6
+
+
+def test_ellipse_fit_degrades_gracefully_with_noise():
+    errors = []
+    for sigma in (0.005, 0.02, 0.05):
+        worst = 0.0
+        for seed in range(5):
+            fitted = fit_ellipse(*_scan_around(TRUE, sigma, seed))
+            assert fitted is not None
+            worst = max(worst, abs(fitted[0] - TRUE.h), abs(fitted[1] - TRUE.k), abs(fitted[2] - TRUE.A),
+                        abs(fitted[3] - TRUE.B))
+        errors.append(worst)
+        assert worst < 4 * sigma + 1e-3  # of the order of the noise, never a blow-up
+    assert errors[0] < errors[1] < errors[2]
+
+
+def test_navigation_on_perceived_obstacles():
+    scenario = random_scenario(10, seed=2)
+    perceived = run_perceived(scenario, sensor=RangeSensor(seed=1))
+    assert perceived.outcome == "reached" and perceived.min_clearance > 0
+    # The clearance is measured against the true obstacles, and differs from the known-map run.
+    known = run(scenario)
+    assert perceived.min_clearance != known.min_clearance

@@ -29,7 +29,8 @@ FIELDS = ["run", "seed", "n_obstacles", "variant", "adaptive", "planned", "safet
           "I_v", "I_w", "min_clearance", "path_length", "switches", "negative_v_fraction", "termination"]
 
 
-LABELS = {"adaptive": ("with AF", "without AF"), "planned": ("planned", "reactive")}
+LABELS = {"adaptive": ("with AF", "without AF"), "planned": ("planned", "reactive"),
+          "perceived": ("perceived", "known")}
 
 
 def variant(row: dict[str, Any]) -> bool:
@@ -40,12 +41,18 @@ def variant(row: dict[str, Any]) -> bool:
 def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float = 0.0,
              compare: str = "adaptive") -> list[dict[str, Any]]:
     """One environment (seed), run twice: with and without the adaptive function
-    (``compare="adaptive"``), or planned and reactive, both with it (``"planned"``)."""
+    (``compare="adaptive"``), planned and reactive (``"planned"``), or on perceived and on
+    known obstacles (``"perceived"``), the last two with the adaptive function."""
     scenario = random_scenario(n_obstacles, seed, moving=moving)
     rows = []
     for side in (True, False):
-        adaptive, planned = (side, False) if compare == "adaptive" else (True, side)
-        result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final, planned=planned)
+        adaptive, planned = (side, False) if compare == "adaptive" else (True, side and compare == "planned")
+        if compare == "perceived" and side:
+            from .perception import run_perceived
+
+            result = run_perceived(scenario, safety=safety, t_final=t_final)
+        else:
+            result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final, planned=planned)
         row = {k: v for k, v in result.row().items() if k in FIELDS}
         row.update(seed=seed, n_obstacles=n_obstacles, variant=side, adaptive=adaptive, planned=planned,
                    safety=safety)
@@ -291,7 +298,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-safety", action="store_true")
     parser.add_argument("--moving", type=float, default=0.0, help="share of moving obstacles")
     parser.add_argument("--compare", choices=sorted(LABELS), default="adaptive",
-                        help="adaptive: with/without AF; planned: planned vs reactive (both with AF)")
+                        help="adaptive: with/without AF; planned: planned vs reactive; perceived: perceived vs known "
+                             "obstacles (the last two with AF)")
     parser.add_argument("--out", default="results/study", help="output directory (resumable)")
     args = parser.parse_args(argv)
     safety = not args.no_safety
