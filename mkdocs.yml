@@ -29,3 +29,4 @@ markdown_extensions:
       permalink: true
 exclude_docs: |
   figures/*.py
+  scripts/
