@@ -50,9 +50,13 @@ def test_console_entry_point_runs():
     assert result.returncode == 0 and "termination  t_final" in result.stdout
 
 
-def test_help_has_examples():
-    with pytest.raises(SystemExit):
-        main(["simulate", "--help"])
+@pytest.mark.parametrize("command", ["navigate", "campaign", "figures", "simulate", "graph", "verify"])
+def test_help_has_examples(command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    text = capsys.readouterr().out
+    assert "examples:" in text and f"hybrid {command}" in text
 
 
 def test_verify_structure_and_lyapunov(tmp_path, capsys):

@@ -2,7 +2,7 @@
 hit, whether it is the one avoided, whether it moves towards the robot, and the narrowest gap
 between two bodies of each environment.
 
-    python docs/scripts/collisions.py results/study_safety [--moving 0.3]
+    python docs/scripts/collisions.py results/study_safety [--moving 0.3] [--kp 5 10]
 """
 
 import argparse
@@ -30,6 +30,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("study")
     parser.add_argument("--moving", type=float, default=0.0)
+    parser.add_argument("--kp", type=float, nargs="*", default=[],
+                        help="re-run the first 20 colliding environments with these K_p values")
     args = parser.parse_args()
     rows = [r for r in csv.DictReader(open(f"{args.study}/runs.csv")) if r["adaptive"] == "True"]
     kinds, gaps_hit, gaps_ok = collections.Counter(), [], []
@@ -57,6 +59,10 @@ def main() -> None:
             kind = f"static, {kind}"
         kinds[kind] += 1
     print(f"{sum(kinds.values())} collisions:", dict(kinds))
+    colliding = [int(r["seed"]) for r in rows if r["collided"] == "True"][:20]
+    for kp in args.kp:
+        still = sum(run(random_scenario(10, seed, moving=args.moving).with_params(K_p=kp)).collided for seed in colliding)
+        print(f"K_p = {kp:g}: {still} of the first {len(colliding)} colliding environments still collide")
     print(f"narrowest gap < robot diameter: {np.mean(np.array(gaps_hit) < 0.6):.0%} of colliding environments "
           f"(median {np.median(gaps_hit):.2f} m), {np.mean(np.array(gaps_ok) < 0.6):.0%} of the first "
           f"{len(gaps_ok)} others (median {np.median(gaps_ok):.2f} m)")
