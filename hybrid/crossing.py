@@ -10,10 +10,11 @@ and their rates ``r = dg/dt`` along the flow:
   boundary inside it (its distance to the boundary is within twice the step
   times its largest rate), or has a hidden double crossing by the cubic
   Hermite test below; 0 otherwise, and the step needs no closer look.
-* ``step_scan(Z, tol) -> (GR, changed, hidden)`` on P points (the step's
-  ends and interior samples of its dense output): values and rates at every
-  point, and per interval and relation whether the truth changes and the
-  position s in (0, 1) of a hidden crossing (2 where there is none).
+* ``step_scan(Z, tol) -> (GR, changed, hidden, flags)`` on P points (the
+  step's ends and interior samples of its dense output): values and rates at
+  every point, per interval and relation whether the truth changes and the
+  position s in (0, 1) of a hidden crossing (2 where there is none), and per
+  interval whether either happens.
 
 The Hermite test fits, on an interval of length h, the cubic p(s) with
 p(0) = g_a, p(1) = g_b, p'(0) = h r_a, p'(1) = h r_b and flags a relation
@@ -153,5 +154,8 @@ def step_scan(rates: ca.Function, kinds: Sequence[str], nz: int, points: int) ->
         h = Z[0, k + 1] - Z[0, k]
         changed.append(kinds_.changed(a[:m], b[:m], tol))
         hidden.append(_hidden(h, a[:m] - edge, a[m:], b[:m] - edge, b[m:]))
+    # Per interval: does anything need a closer look (a truth change or a hidden crossing)?
+    flags = ca.horzcat(*[ca.logic_or(ca.mmax(c), ca.mmin(h) < 1.0) for c, h in zip(changed, hidden)])
     return ca.Function("step_scan", [Z, tol],
-                       [ca.cse(ca.horzcat(*columns)), ca.cse(ca.horzcat(*changed)), ca.cse(ca.horzcat(*hidden))])
+                       [ca.cse(ca.horzcat(*columns)), ca.cse(ca.horzcat(*changed)), ca.cse(ca.horzcat(*hidden)),
+                        ca.cse(flags)])

@@ -56,6 +56,9 @@ class _ModeRuntime:
             self.Z = np.zeros((self.points, len(z)))
             self.tol_in = np.array([tol])
             self.scan = Evaluator(comp.step_scan(info.name, self.points), self.Z, self.tol_in)
+            shapes = (self.points, self.points - 1, self.points - 1, self.points - 1)
+            self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, shapes))
+            self.scan_views = self.scan_views[:3] + (self.scan_views[3].reshape(-1),)
         self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
         kinds = np.array([r.kind for r in info.relations])
         self.le = kinds == "le"
@@ -340,10 +343,12 @@ class _Run:
             g = rt.relations().copy()
             self.check_finite(g, f"a guard or invariant of mode '{self.mode}'", t, x)
             truth = rt.truth(g)
-            if disarmed is not None and not rt.guard_holds(disarmed, truth):
+            values = rt.evaluate(truth).copy()
+            if disarmed is not None and not values[rt.position[disarmed]]:
                 disarmed = None
             if pending is None:
-                enabled = rt.enabled(truth, disarmed)
+                enabled = [rt.transitions[k] for k in np.flatnonzero(values[:-1])
+                           if rt.transitions[k].number != disarmed]
             else:
                 # Decided where the crossing was located, on the truth just after it.
                 enabled, pending = pending, None
@@ -363,8 +368,8 @@ class _Run:
                 if len(self.rec.jumps) >= self.max_jumps:
                     return self.trajectory("max_jumps", f"max_jumps = {self.max_jumps} reached at t = {t:.10g}")
                 continue
-            if not rt.invariant_holds(truth):
-                if disarmed is not None and rt.guard_holds(disarmed, truth):
+            if not values[-1]:
+                if disarmed is not None and values[rt.position[disarmed]]:
                     # No flow is possible, so the transition just taken may fire again.
                     pending, disarmed = [rt.transitions[rt.position[disarmed]]], None
                     continue
@@ -453,6 +458,7 @@ class _Run:
             self.load(t, x)
             rt.prev[0] = t
             rt.prev[2:] = rt.rates()
+            rt.Z[:] = z  # discrete states and parameters stay put during the flow
         t_prev, y_prev = t, y0[:nc].copy()
         keep_dense, t_eval, nd, mode = self.dense_output, self.t_eval, self.nd, self.mode
         record_t, record_j, record_mode, record_x = self.rec.t.append, self.rec.j.append, self.rec.mode.append, self.rec.x.append
@@ -518,8 +524,7 @@ class _Run:
         locate() found, (.., None, ..) with an updated disarm when nothing
         fires."""
         nc, m = self.nc, rt.m
-        Z = rt.Z
-        Z[:] = self.z
+        Z = rt.Z  # its discrete and parameter columns are set when the flow starts
         ts = t_a + (t_b - t_a) * rt.fractions
         Z[:, 0] = ts
         Z[0, 1:1 + nc] = y_a
@@ -527,20 +532,19 @@ class _Run:
         if rt.samples:
             Z[1:-1, 1:1 + nc] = np.asarray(dense(ts[1:-1])).reshape(-1, rt.samples)[:nc].T
         rt.scan()
-        GR, changed, hidden = (a.reshape(n, -1) for a, n in zip(rt.scan.results, (rt.points, rt.points - 1, rt.points - 1)))
-        if not np.isfinite(GR).all():
+        GR, changed, hidden, flags = rt.scan_views
+        if not _finite(GR):
             k = int(np.nonzero(~np.isfinite(GR).all(axis=1))[0][0])
             raise self.fail(f"a guard or invariant of mode '{self.mode}' is not finite", ts[k],
                             np.concatenate([Z[k, 1:1 + nc], discrete]))
         G = GR[:, :m]
-        changed = changed.astype(bool)
-        first_hidden = hidden.min(axis=1)
-        for k in np.flatnonzero(changed.any(axis=1) | (first_hidden < 1.0)):
+        for k in np.flatnonzero(flags):
+            changed_k = changed[k] != 0
             left_t, right_t = ts[k], ts[k + 1]
             g_left, g_right = G[k], G[k + 1]
-            flips = changed[k]
+            flips = changed_k
             if not flips.any():
-                t_star = left_t + first_hidden[k] * (right_t - left_t)
+                t_star = left_t + hidden[k].min() * (right_t - left_t)
                 g_star = self.relation_values(rt, t_star, np.asarray(dense(t_star)).reshape(-1)[:nc])
                 flips = rt.changes(g_left, g_star, rt.truth(g_left), rt.truth(g_star)) & (hidden[k] < 1.0)
                 if flips.any():
