@@ -24,6 +24,7 @@ from .errors import ModelError, SimulationError
 from .model import Automaton
 from .trajectory import HybridTrajectory, Jump, Segment
 
+EPS = float(np.finfo(float).eps)
 METHODS = {"RK23": integrate.RK23, "RK45": integrate.RK45, "DOP853": integrate.DOP853,
            "Radau": integrate.Radau, "BDF": integrate.BDF, "LSODA": integrate.LSODA}
 TERMINATIONS = ("t_final", "terminal", "zeno", "blocked", "max_jumps")
@@ -341,7 +342,8 @@ class _Run:
                 return self.trajectory("terminal", f"terminal mode '{self.mode}' entered at t = {t:.10g}")
             self.load(t, x)
             g = rt.relations().copy()
-            self.check_finite(g, f"a guard or invariant of mode '{self.mode}'", t, x)
+            if not _finite(g):
+                self.check_finite(g, f"a guard or invariant of mode '{self.mode}'", t, x)
             truth = rt.truth(g)
             values = rt.evaluate(truth).copy()
             if disarmed is not None and not values[rt.position[disarmed]]:
@@ -412,7 +414,8 @@ class _Run:
     def jump(self, tr: TransitionInfo, t: float, x: np.ndarray, j: int) -> np.ndarray:
         self.load(t, x)
         post = self.runtime[tr.source].resets[tr.number]().copy()
-        self.check_finite(post, f"the reset of transition '{tr.name}'", t, x)
+        if not _finite(post):
+            self.check_finite(post, f"the reset of transition '{tr.name}'", t, x)
         if self.nd:
             disc = post[self.nc:]
             rounded = np.round(disc)
@@ -446,7 +449,8 @@ class _Run:
         else:
             rhs_used = rhs
             d0 = rhs(t, y0)
-            self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
+            if not _finite(d0):
+                self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
         segment = Segment(j, self.mode, t, t, [t], [], discrete)
         self.rec.segments.append(segment)
         try:
@@ -589,6 +593,8 @@ class _Run:
         crossings: list[tuple[float, int]] = []
         shared = rt.negated
         found: dict[int, float] = {}
+        truth_a_all = rt.truth(g_a)
+        rel_tol = 4 * EPS
         for k in np.nonzero(changed)[0]:
             partner = shared.get(int(k))
             if partner in found and rt.ordered[k]:
@@ -600,7 +606,7 @@ class _Run:
             if np.sign(g_a[k]) != np.sign(g_b[k]):
                 level = 0.0
             else:
-                truth_a = rt.truth(g_a)[k]
+                truth_a = truth_a_all[k]
                 # The end on the inner side of the band edge: true for le/lt/eq, false for ne.
                 inner = g_a[k] if truth_a != bool(rt.ne[k]) else g_b[k]
                 edge = rt.threshold[k] if rt.ordered[k] else self.event_tol * np.sign(g_b[k])
@@ -616,9 +622,9 @@ class _Run:
             if fb == 0.0 or np.sign(fa) == np.sign(fb):
                 crossings.append((t_b, k))
                 continue
-            xtol = 4 * np.finfo(float).eps * max(1.0, abs(t_b))
+            xtol = rel_tol * max(1.0, abs(t_b))
             try:
-                root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=4 * np.finfo(float).eps)
+                root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=rel_tol)
             except ValueError:
                 # The interpolant at the bracket's ends differs from the step-end state by
                 # rounding, and here that flipped a sign: decide on the interpolant itself.
@@ -626,7 +632,7 @@ class _Run:
                 if np.sign(fa) == np.sign(fb):
                     crossings.append((t_b if abs(fb) < abs(fa) else t_a, k))
                     continue
-                root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=4 * np.finfo(float).eps)
+                root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=rel_tol)
             f_root = f(root)
             if abs(f_root) > 10 * self.event_tol and np.sign(f_root) != np.sign(fb):
                 # A jump in the relation (a step function such as argmin): brentq brackets the
@@ -649,14 +655,16 @@ class _Run:
             # threshold and the argmin that depends on it): decide at the latest of them, on the
             # far side of all, so that the reset and the next mode see the state after the event.
             first = crossings[handled][0]
-            window = 64 * np.finfo(float).eps * max(1.0, abs(first))
+            window = 64 * EPS * max(1.0, abs(first))
             members = [(tc, k) for (tc, k) in crossings[handled:] if tc - first <= window]
             group = [k for _, k in members]
             t_c = max(tc for tc, _ in members)
             handled += len(group)
             y_c = y_at(t_c)
             g_c = self.relation_values(rt, t_c, y_c)
-            self.check_finite(g_c, f"a guard or invariant of mode '{self.mode}'", t_c, np.concatenate([y_c, discrete]))
+            if not _finite(g_c):
+                self.check_finite(g_c, f"a guard or invariant of mode '{self.mode}'", t_c,
+                                  np.concatenate([y_c, discrete]))
             truth = rt.truth(g_c)
             # Just after the crossing: a crossing inequality has the truth of the bracket's end.
             after = truth.copy()
@@ -664,15 +672,16 @@ class _Run:
             for k in group:
                 if rt.ordered[k]:
                     after[k] = truth_b[k]
-            if disarmed is not None and not (rt.guard_holds(disarmed, truth) and rt.guard_holds(disarmed, after)):
+            values = rt.evaluate(after).copy()
+            if disarmed is not None and not (values[rt.position[disarmed]] and rt.guard_holds(disarmed, truth)):
                 disarmed = None
-            enabled = rt.enabled(after, disarmed)
+            enabled = [rt.transitions[k] for k in np.flatnonzero(values[:-1]) if rt.transitions[k].number != disarmed]
             if enabled:
                 return t_c, y_c, disarmed, "jump", enabled
-            if not rt.invariant_holds(after):
+            if not values[-1]:
                 # Flow cannot go on: the transition just taken is no longer kept back.
                 enabled = [rt.transitions[rt.position[disarmed]]] if (
-                    disarmed is not None and rt.guard_holds(disarmed, after)) else []
+                    disarmed is not None and values[rt.position[disarmed]]) else []
                 return t_c, y_c, None, ("jump" if enabled else "blocked"), enabled or None
         return None
 
