@@ -11,15 +11,11 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
 from models.navigation.campaign import campaign
+from timing import timed
 
 
-def timed(fn):
-    start = time.perf_counter()
-    fn()
-    return time.perf_counter() - start
 
 
 def main() -> None:
@@ -34,10 +30,10 @@ def main() -> None:
             Client(cluster) as client:
         campaign(4, 10, seed=10_000, scheduler=client, progress=False)  # warm the cluster's workers
         for _ in range(args.repeats):
-            results["1 worker"].append(timed(lambda: campaign(args.runs, 10, seed=0, workers=1, progress=False)))
-            results["2 workers"].append(timed(lambda: campaign(args.runs, 10, seed=0, workers=2, progress=False)))
+            results["1 worker"].append(timed(lambda: campaign(args.runs, 10, seed=0, workers=1, progress=False))[0])
+            results["2 workers"].append(timed(lambda: campaign(args.runs, 10, seed=0, workers=2, progress=False))[0])
             results["LocalCluster, 2 workers"].append(
-                timed(lambda: campaign(args.runs, 10, seed=0, scheduler=client, progress=False)))
+                timed(lambda: campaign(args.runs, 10, seed=0, scheduler=client, progress=False))[0])
     base = statistics.median(results["1 worker"])
     print(f"{args.runs} environments (2 runs each), 10 obstacles, medians of {args.repeats}")
     print(f"{'configuration':26} {'seconds':>8} {'envs/s':>8} {'speed-up':>9}")

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from timing import timed
 from tqdm import tqdm
 
 import hybrid
@@ -71,10 +71,6 @@ def hand_thermostat(p, x0, t_final, method, rtol, atol):
     return times
 
 
-def timed(fn):
-    start = time.perf_counter()
-    out = fn()
-    return time.perf_counter() - start, out
 
 
 def main() -> None:

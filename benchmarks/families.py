@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
 import numpy as np
+from timing import timed
 
 import hybrid
 
@@ -32,14 +32,11 @@ def main() -> None:
     print(f"{'n':>5} {'first call s':>13} {'simulation s':>13} {'per jump ms':>12} {'jumps':>6}")
     for n in args.sizes:
         model = family(n)
-        start = time.perf_counter()
-        hybrid.simulate(model, 49.9)
-        first = time.perf_counter() - start
+        first, _ = timed(lambda: hybrid.simulate(model, 49.9))
         times = []
         for _ in range(args.repeats):
-            start = time.perf_counter()
-            traj = hybrid.simulate(model, 49.9)
-            times.append(time.perf_counter() - start)
+            elapsed, traj = timed(lambda: hybrid.simulate(model, 49.9))
+            times.append(elapsed)
         run = statistics.median(times)
         print(f"{n:5d} {first:13.2f} {run:13.3f} {1e3 * run / max(1, len(traj.jumps)):12.2f} {len(traj.jumps):6d}")
 

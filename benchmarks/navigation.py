@@ -10,18 +10,14 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
+from timing import timed
 from tqdm import tqdm
 
 from models.navigation import random_scenario, run
 from models.navigation.campaign import campaign, format_table, summarize
 
 
-def timed(fn):
-    start = time.perf_counter()
-    out = fn()
-    return time.perf_counter() - start, out
 
 
 def main() -> None:

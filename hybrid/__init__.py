@@ -13,10 +13,10 @@ from .expr import symbols
 from .graph import draw, to_dot
 from .io import dump, dumps, load
 from .model import Automaton, Mode, Transition, from_dict
-from .simulate import evaluate, simulate
+from .simulate import TERMINATIONS, evaluate, simulate
 from .symbolic import SymbolicView, symbolic
 from .trajectory import HybridTrajectory, Jump
 
 __all__ = ["Automaton", "Mode", "Transition", "HybridTrajectory", "Jump", "ModelError", "SimulationError",
-           "simulate", "evaluate", "symbolic", "SymbolicView", "load", "dump", "dumps", "from_dict", "to_dot", "draw", "symbols"]
+           "simulate", "TERMINATIONS", "evaluate", "symbolic", "SymbolicView", "load", "dump", "dumps", "from_dict", "to_dot", "draw", "symbols"]
 __version__ = "0.1.0"

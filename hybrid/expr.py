@@ -160,6 +160,53 @@ def relations(node: BoolExpr) -> list[Relation]:
     return []
 
 
+class RelationKinds:
+    """The tolerant truth of relations of the given kinds (docs/semantics.md): le holds
+    while g <= tol, lt while g < -tol, eq while |g| <= tol, ne while |g| > tol.  The one
+    implementation the simulator and the verification checks share."""
+
+    def __init__(self, kinds: Sequence[str], tol: float) -> None:
+        kinds = np.array(list(kinds), dtype=object)
+        self.tol = tol
+        self.le, self.lt = kinds == "le", kinds == "lt"
+        self.eq, self.ne = kinds == "eq", kinds == "ne"
+        self.ordered = self.le | self.lt
+        self.has_eq = bool((self.eq | self.ne).any())
+        # le: g <= tol and lt: g < -tol, as one comparison against per-relation bounds.
+        self.upper = np.where(self.le, np.nextafter(tol, np.inf), -tol)
+
+    def truth(self, g: np.ndarray) -> np.ndarray:
+        """Truth of each relation (last axis of g)."""
+        if not self.has_eq:
+            return g < self.upper
+        out = np.empty(np.shape(g), dtype=bool)
+        out[..., self.ordered] = g[..., self.ordered] < self.upper[self.ordered]
+        out[..., self.eq] = np.abs(g[..., self.eq]) <= self.tol
+        out[..., self.ne] = np.abs(g[..., self.ne]) > self.tol
+        return out
+
+
+def condition_holds(node: "BoolExpr", truth: Sequence[bool]) -> bool:
+    """A condition from the truth of its relations, given in ``relations(node)`` order."""
+    values = iter(truth)
+    positions = {id(rel): next(values) for rel in relations(node)}
+
+    def ev(n) -> bool:
+        if isinstance(n, Relation):
+            return bool(positions[id(n)])
+        if isinstance(n, And):
+            return all(ev(i) for i in n.items)
+        if isinstance(n, Or):
+            return any(ev(i) for i in n.items)
+        if isinstance(n, Not):
+            return not ev(n.item)
+        if isinstance(n, IfElse):
+            return ev(n.then) if ev(n.cond) else ev(n.other)
+        return bool(n.value)
+
+    return ev(node)
+
+
 # ------------------------------------------------------------------ parsing
 
 

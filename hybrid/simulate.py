@@ -21,6 +21,7 @@ from scipy import integrate, optimize
 
 from .compile import Evaluator, ModeInfo, TransitionInfo, compiled, parameter_vector
 from .errors import ModelError, SimulationError
+from .expr import RelationKinds
 from .model import Automaton
 from .trajectory import HybridTrajectory, Jump, Segment
 
@@ -61,17 +62,11 @@ class _ModeRuntime:
             self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, shapes))
             self.scan_views = self.scan_views[:3] + (self.scan_views[3].reshape(-1),)
         self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
-        kinds = np.array([r.kind for r in info.relations])
-        self.le = kinds == "le"
-        self.lt = kinds == "lt"
-        self.eq = kinds == "eq"
-        self.ne = kinds == "ne"
-        self.ordered = self.le | self.lt
-        self.upper = np.where(self.le, np.nextafter(tol, np.inf), -tol)
-        self.has_eq = bool((self.eq | self.ne).any())
+        self.kinds = RelationKinds([r.kind for r in info.relations], tol)
+        self.truth = self.kinds.truth
+        self.ordered, self.ne, self.has_eq = self.kinds.ordered, self.kinds.ne, self.kinds.has_eq
         # Where each relation's truth flips: g = threshold (for eq/ne: the band around 0).
-        self.threshold = np.where(self.le, tol, np.where(self.lt, -tol, 0.0))
-        self.tol = tol
+        self.threshold = np.where(self.kinds.le, tol, np.where(self.kinds.lt, -tol, 0.0))
         self.transitions = info.transitions
         self.position = {tr.number: k for k, tr in enumerate(info.transitions)}
         self.truth_in = np.zeros(len(info.relations))
@@ -83,12 +78,9 @@ class _ModeRuntime:
         self.truth_in[:] = truth
         return self.conditions() != 0
 
-    def enabled(self, truth: np.ndarray, disarmed: int | None) -> list[TransitionInfo]:
-        values = self.evaluate(truth)
+    def enabled(self, values: np.ndarray, disarmed: int | None) -> list[TransitionInfo]:
+        """The transitions whose guards hold in ``values`` (from evaluate), the held-back one excepted."""
         return [self.transitions[k] for k in np.flatnonzero(values[:-1]) if self.transitions[k].number != disarmed]
-
-    def invariant_holds(self, truth: np.ndarray) -> bool:
-        return bool(self.evaluate(truth)[-1])
 
     def guard_holds(self, number: int, truth: np.ndarray) -> bool:
         return bool(self.evaluate(truth)[self.position[number]])
@@ -100,18 +92,6 @@ class _ModeRuntime:
             return False
         hits = np.flatnonzero(values[:-1])
         return all(self.transitions[k].number == disarmed for k in hits)
-
-    def truth(self, g: np.ndarray) -> np.ndarray:
-        """Truth of each relation (last axis) under the tolerance."""
-        if not self.has_eq:
-            # le: g <= tol and lt: g < -tol, as one comparison against per-relation bounds.
-            return g < self.upper
-        out = np.empty(g.shape, dtype=bool)
-        out[..., self.le] = g[..., self.le] <= self.tol
-        out[..., self.lt] = g[..., self.lt] < -self.tol
-        out[..., self.eq] = np.abs(g[..., self.eq]) <= self.tol
-        out[..., self.ne] = np.abs(g[..., self.ne]) > self.tol
-        return out
 
     def changes(self, g_a: np.ndarray, g_b: np.ndarray, truth_a: np.ndarray, truth_b: np.ndarray) -> np.ndarray:
         """Relations whose truth flips between two points (or, for eq/ne, whose sign does)."""
@@ -349,8 +329,7 @@ class _Run:
             if disarmed is not None and not values[rt.position[disarmed]]:
                 disarmed = None
             if pending is None:
-                enabled = [rt.transitions[k] for k in np.flatnonzero(values[:-1])
-                           if rt.transitions[k].number != disarmed]
+                enabled = rt.enabled(values, disarmed)
             else:
                 # Decided where the crossing was located, on the truth just after it.
                 enabled, pending = pending, None
@@ -675,7 +654,7 @@ class _Run:
             values = rt.evaluate(after).copy()
             if disarmed is not None and not (values[rt.position[disarmed]] and rt.guard_holds(disarmed, truth)):
                 disarmed = None
-            enabled = [rt.transitions[k] for k in np.flatnonzero(values[:-1]) if rt.transitions[k].number != disarmed]
+            enabled = rt.enabled(values, disarmed)
             if enabled:
                 return t_c, y_c, disarmed, "jump", enabled
             if not values[-1]:

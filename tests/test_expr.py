@@ -155,7 +155,6 @@ def test_to_text_of_numbers_is_exact():
 
 
 def test_argmin_takes_the_first_of_equal_elements():
-    i = ca.SX.sym("i")
     scope = Scope(names={"x": X}, arrays={"h": H})
     f = ca.Function("f", [*H], [parse_number("argmin(h)", scope, "t"), parse_number("argmax(h)", scope, "t")])
     assert [float(v) for v in f(2.0, 1.0, 1.0)] == [1.0, 0.0]

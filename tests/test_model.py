@@ -144,8 +144,8 @@ flow = {{ x = "__import__('os').system('touch {marker}')" }}
 ''')
     with pytest.raises(ModelError) as info:
         hybrid.load(bad)
-    assert str(bad) in str(info.value) and "modes" not in str(info.value) or "flow of 'x'" in str(info.value)
-    assert "__import__" in str(info.value)
+    message = str(info.value)
+    assert str(bad) in message and "flow of 'x'" in message and "__import__" in message
     assert not marker.exists()
 
 

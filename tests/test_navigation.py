@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import hybrid
-from models.navigation import Obstacle, Params, Scenario, build, random_scenario, run
+from models.navigation import Obstacle, Scenario, build, random_scenario, run
 from models.navigation.geometry import ellipse_distance, limit_cycle_track
 from models.navigation.model import ADAPT_LABELS, APPROACH, ATTRACTION, REACHED
 

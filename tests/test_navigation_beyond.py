@@ -8,7 +8,7 @@ import pytest
 import hybrid
 from models.navigation import Obstacle, Scenario, build, random_scenario, run
 from models.navigation.geometry import obstacle_distance
-from models.navigation.model import APPROACH, REACHED
+from models.navigation.model import APPROACH
 
 CROSSING = Obstacle(14.0, 6.0, 0.8, 0.5, 0.3, vx=-0.15, vy=0.15)
 
@@ -195,3 +195,18 @@ def test_navigation_on_perceived_obstacles():
     # The clearance is measured against the true obstacles, and differs from the known-map run.
     known = run(scenario)
     assert perceived.min_clearance != known.min_clearance
+
+
+def test_scenario_strategy_follows_the_generator_rules():
+    from hypothesis import find
+
+    from models.navigation.scenario import bodies_overlap, influence_contains
+    from models.navigation.strategies import scenarios
+
+    crowded = find(scenarios(n_obstacles=(3, 6)), lambda s: len(s.obstacles) >= 5)
+    assert len(crowded.obstacles) == 5
+    for k, o in enumerate(crowded.obstacles):
+        assert 3.0 <= o.h <= 17.0 and 3.0 <= o.k <= 17.0 and 0.2 <= o.B <= o.A <= 1.2
+        assert not influence_contains(o, crowded.params, *crowded.start[:2])
+        assert not influence_contains(o, crowded.params, *crowded.target)
+        assert not any(bodies_overlap(o, q) for q in crowded.obstacles[k + 1:])

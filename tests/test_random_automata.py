@@ -53,7 +53,7 @@ def test_random_automata_behave(case, method, ties):
         assert traj is not None and str(exc)
     except ModelError:
         raise AssertionError("a valid automaton must not raise ModelError at simulation") from None
-    assert traj.termination in hybrid.simulate.__globals__["TERMINATIONS"] + ("error",)
+    assert traj.termination in hybrid.TERMINATIONS + ("error",)
     assert np.all(np.diff(traj.t) >= 0), "samples go back in time"
     assert np.all(np.diff(traj.j) >= 0) and np.all(np.diff(traj.j) <= 1)
     labels = {f"t{k}": k for k in range(len(resets))}

@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 
 import hybrid
 from models.navigation import random_scenario, run
-from models.navigation.lyapunov import PAPER_RATE, V, inequality17_along, rate_gap
+from models.navigation.lyapunov import V, inequality17_along, rate_gap
 from models.navigation.model import APPROACH, ATTRACTION, DEPART, build
-from verification import check_lyapunov, lie_derivative
+from verification import check_lyapunov
 
 SCENE = random_scenario(3, seed=4)
 MODEL = build(SCENE)

@@ -15,6 +15,8 @@ import numpy as np
 from hypothesis import HealthCheck, find, settings
 from hypothesis.errors import NoSuchExample
 
+from hybrid.expr import RelationKinds, condition_holds, relations
+
 from .nlp import maximize
 from .report import Finding, Report
 from .strategies import Region, states
@@ -80,6 +82,19 @@ def _sample_max(margin_fn, strategy, samples: int, seed: int, threshold: float):
     return found, seen["worst"], seen["point"], seen["n"]
 
 
+def _sampled(finding: Finding, margin_of, strategy, samples: int, seed: int, threshold: float, names,
+             worst: float, point):
+    """Run the sampling search, record its effort and counterexample on the finding, and
+    return the worst margin and point over what the optimisation had found and the samples."""
+    found, s_worst, s_point, n = _sample_max(margin_of, strategy, samples, seed, threshold)
+    finding.effort["samples"] = n
+    if s_worst > worst:
+        worst, point = s_worst, ({k: s_point[k] for k in names} if s_point else None)
+    if found is not None:
+        finding.counterexample = {k: float(found[k]) for k in names}
+    return worst, point
+
+
 def check_lyapunov(automaton: hybrid.Automaton, V: Any, region: Region, modes: Sequence[str] | None = None, *,
                    alpha: float = 0.0, equilibrium: Mapping[str, float] | None = None, exclude: float = 1e-3,
                    starts: int = 20, samples: int = 300, seed: int = 0, jumps: bool = True,
@@ -128,12 +143,7 @@ def check_lyapunov(automaton: hybrid.Automaton, V: Any, region: Region, modes: S
                     return -math.inf
                 return float(fn(xv)) if names else float(ca.evalf(numeric))
 
-            found, s_worst, s_point, n = _sample_max(margin_of, strategy, samples, seed, threshold)
-            finding.effort["samples"] = n
-            if s_worst > worst:
-                worst, point = s_worst, {k: s_point[k] for k in names} if s_point else None
-            if found is not None:
-                finding.counterexample = {k: float(found[k]) for k in names}
+            worst, point = _sampled(finding, margin_of, strategy, samples, seed, threshold, names, worst, point)
         finding.worst, finding.worst_point = worst, point
         if worst > threshold:
             finding.outcome = "falsified"
@@ -173,14 +183,14 @@ def _jump(view, tr, V, names, x, lower, upper, fixed, strategy, region, starts, 
     finding = Finding("jump", f"transition '{tr.name}' ({tr.source} -> {tr.target}): V(reset(x)) <= V(x) on its guard",
                       "not falsified", method="")
     worst, point = -math.inf, None
-    relations = _conjuncts(tr.guard)
+    conjuncts = _conjuncts(tr.guard)
     used = []
-    if "nlp" in methods and names and relations is not None:
+    if "nlp" in methods and names and conjuncts is not None:
         cons = []
-        for rel in relations:
+        for rel in conjuncts:
             g = _fix(view, rel.g, fixed)
             cons.append((g, 0.0, 0.0) if rel.kind == "eq" else (g, -math.inf, 0.0))
-        if all(rel.kind in ("le", "lt", "eq") for rel in relations):
+        if all(rel.kind in ("le", "lt", "eq") for rel in conjuncts):
             best, best_x, feasible = maximize(margin, x, lower, upper, cons, starts, seed)
             finding.effort.update(starts=starts, converged=feasible)
             used.append("nlp")
@@ -188,26 +198,17 @@ def _jump(view, tr, V, names, x, lower, upper, fixed, strategy, region, starts, 
                 worst, point = best, dict(zip(names, map(float, best_x)))
     if "sampling" in methods:
         used.append("sampling")
-        guard_fns = [(ca.Function("g", [x], [_fix(view, rel.g, fixed)]), rel.kind) for rel in hybrid_relations(tr.guard)]
+        rels = relations(tr.guard)
+        guard_fn = ca.Function("g", [x], [ca.vertcat(*[_fix(view, r.g, fixed) for r in rels]) if rels else ca.SX(0, 1)])
+        kinds = RelationKinds([r.kind for r in rels], TOL)
         m_fn = ca.Function("m", [x], [margin])
 
         def margin_of(state):
             xv = [state[n] for n in names]
-            truth = []
-            for fn, kind in guard_fns:
-                g = float(fn(xv))
-                truth.append(g <= TOL if kind == "le" else g < -TOL if kind == "lt" else
-                             abs(g) <= TOL if kind == "eq" else abs(g) > TOL)
-            if not _holds(tr.guard, truth):
-                return -math.inf
-            return float(m_fn(xv))
+            truth = kinds.truth(np.asarray(guard_fn(xv)).reshape(-1))
+            return float(m_fn(xv)) if condition_holds(tr.guard, truth) else -math.inf
 
-        found, s_worst, s_point, n = _sample_max(margin_of, strategy, samples, seed, TOL)
-        finding.effort["samples"] = n
-        if s_worst > worst:
-            worst, point = s_worst, {k: s_point[k] for k in names} if s_point else None
-        if found is not None:
-            finding.counterexample = {k: float(found[k]) for k in names}
+        worst, point = _sampled(finding, margin_of, strategy, samples, seed, TOL, names, worst, point)
     finding.method = " + ".join(used)
     finding.worst, finding.worst_point = worst, point
     if worst > TOL:
@@ -218,39 +219,6 @@ def _jump(view, tr, V, names, x, lower, upper, fixed, strategy, region, starts, 
         finding.outcome = "not falsified"
         finding.detail = "no state of the region satisfied the guard in the search"
     return finding
-
-
-def hybrid_relations(node):
-    from hybrid.expr import relations
-
-    return relations(node)
-
-
-def _holds(node, truth: list[bool]) -> bool:
-    """Evaluate a condition tree from the truth of its relations (in reading order)."""
-    from hybrid.expr import And, Const, IfElse, Not, Or, Relation
-
-    position = iter(range(len(truth)))
-    index = {}
-    for rel in hybrid_relations(node):
-        index[id(rel)] = next(position)
-
-    def ev(n):
-        if isinstance(n, Relation):
-            return truth[index[id(n)]]
-        if isinstance(n, And):
-            return all(ev(i) for i in n.items)
-        if isinstance(n, Or):
-            return any(ev(i) for i in n.items)
-        if isinstance(n, Not):
-            return not ev(n.item)
-        if isinstance(n, IfElse):
-            return ev(n.then) if ev(n.cond) else ev(n.other)
-        if isinstance(n, Const):
-            return bool(n.value)
-        raise TypeError(n)
-
-    return ev(node)
 
 
 def check_invariant(automaton: hybrid.Automaton, mode: str, h: Any, region: Region, *, kind: str = "level",

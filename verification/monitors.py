@@ -68,24 +68,23 @@ def _values(pred: Predicate, signal: Signal) -> np.ndarray:
     return values
 
 
-def always(pred: Predicate, spacing: float = 0.01):
-    """G pred: robustness = min over the trajectory."""
+def _extremum(pred: Predicate, spacing: float, pick, name: str):
     def monitor(traj) -> Robustness:
         s = _signal(traj, spacing)
         v = _values(pred, s)
-        k = int(np.argmin(v))
-        return Robustness(float(v[k]), float(s.t[k]), "always")
+        k = int(pick(v))
+        return Robustness(float(v[k]), float(s.t[k]), name)
     return monitor
+
+
+def always(pred: Predicate, spacing: float = 0.01):
+    """G pred: robustness = min over the trajectory."""
+    return _extremum(pred, spacing, np.argmin, "always")
 
 
 def eventually(pred: Predicate, spacing: float = 0.01):
     """F pred: robustness = max over the trajectory."""
-    def monitor(traj) -> Robustness:
-        s = _signal(traj, spacing)
-        v = _values(pred, s)
-        k = int(np.argmax(v))
-        return Robustness(float(v[k]), float(s.t[k]), "eventually")
-    return monitor
+    return _extremum(pred, spacing, np.argmax, "eventually")
 
 
 def until(hold: Predicate, reach: Predicate, spacing: float = 0.01):

@@ -7,14 +7,15 @@ True
 
 from __future__ import annotations
 
-import math
 
 import casadi as ca
 import hybrid
 import networkx as nx
 import numpy as np
 
-from .lyapunov import TOL, _holds, hybrid_relations
+from hybrid.expr import RelationKinds, condition_holds, relations
+
+from .lyapunov import TOL
 from .report import Finding, Report
 
 
@@ -47,16 +48,12 @@ class _Sampler:
         return ca.Function("f", [self.syms], [e])
 
     def guard(self, tr, X):
-        rels = hybrid_relations(tr.guard)
+        rels = relations(tr.guard)
         if not rels:
-            return np.full(len(X), bool(_holds(tr.guard, [])))
-        g = np.asarray(self.function([r.g for r in rels]).map(len(X))(X.T)).T
-        truth = np.empty(g.shape, dtype=bool)
-        for k, r in enumerate(rels):
-            col = g[:, k]
-            truth[:, k] = (col <= TOL if r.kind == "le" else col < -TOL if r.kind == "lt" else
-                           np.abs(col) <= TOL if r.kind == "eq" else np.abs(col) > TOL)
-        return np.array([_holds(tr.guard, list(row)) for row in truth])
+            return np.full(len(X), condition_holds(tr.guard, []))
+        g = np.asarray(self.function([r.g for r in rels]).map(len(X))(X.T)).T.reshape(len(X), len(rels))
+        truth = RelationKinds([r.kind for r in rels], TOL).truth(g)
+        return np.array([condition_holds(tr.guard, row) for row in truth])
 
     def reset(self, tr, X):
         f = self.function([tr.reset[n] for n in self.names])

@@ -1,8 +1,8 @@
 """The paper's stability argument, checked on the navigation automaton's own flow
 (docs/verification.md): V = theta_e^2 / 2, eq. (15)-(17).
 
->>> from models.navigation import Scenario
->>> stats = inequality17_along([run_for_doctest()])
+>>> from models.navigation import random_scenario, run
+>>> stats = inequality17_along([run(random_scenario(3, seed=1))])
 >>> 0.0 < stats["fraction_of_time_17_holds"] <= 1.0
 True
 """
@@ -67,10 +67,3 @@ def inequality17_along(results: list[NavigationResult], spacing: float = 0.02) -
     return {"fraction_of_time_17_holds": held_time / total_time if total_time else float("nan"),
             "largest_V_increase_while_17_holds": worst_increase,
             "largest_abs_theta_e_while_17_fails": worst_theta}
-
-
-def run_for_doctest() -> NavigationResult:
-    from .run import run
-    from .scenario import random_scenario
-
-    return run(random_scenario(3, seed=1))

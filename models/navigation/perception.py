@@ -134,8 +134,8 @@ def run_perceived(scenario: Scenario, adaptive: bool = True, safety: bool = True
     estimate = [UNSEEN] * len(truth)
     hits: list[list[tuple[float, float, float]]] = [[] for _ in truth]
     model = build(replace(scenario, obstacles=tuple(estimate)), adaptive=adaptive, safety=safety)
-    names = model.all_states
     state, mode, t = dict(model.initial["state"]), model.initial["mode"], 0.0
+    previous = None  # the estimates the robot navigated on until this scan
     pieces, jumps, clear_min, termination, message = [], 0, math.inf, "t_final", ""
     while t < t_final and mode != REACHED:
         hx, hy, idx, ranges = sensor.scan(truth, state["x"], state["y"], state["th"], t)
@@ -155,7 +155,7 @@ def run_perceived(scenario: Scenario, adaptive: bool = True, safety: bool = True
                 estimate[n], changed = new, True
         params = {"oh": [o.h for o in estimate], "ok": [o.k for o in estimate], "oA": [o.A for o in estimate],
                   "oB": [o.B for o in estimate], "oOm": [o.omega for o in estimate]}
-        if changed and t > 0 and mode != REACHED:
+        if changed and previous is not None and mode != REACHED:
             # A new estimate is an abrupt set-point change: an adaptation event.
             applied = hybrid.evaluate(model, mode, state, t=t, params=previous)
             state.update(v_pre=applied["v"], w_pre=applied["w"], adapt=1.0)

@@ -76,7 +76,7 @@ def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final:
     end = traj.final_state
     switches = sum(1 for jp in traj.jumps if jp.label not in ADAPT_LABELS + ("sample", "next waypoint")
                    and jp.target != REACHED)
-    t_samples, clear = clearance(scenario, traj)
+    _, clear = clearance(scenario, traj)
     min_clearance = float(np.min(clear)) if len(clear) else math.inf
     collided = min_clearance < 0
     v = traj.output("v_app")
