@@ -525,19 +525,22 @@ class _Run:
             changed_k = changed[k] != 0
             left_t, right_t = ts[k], ts[k + 1]
             g_left, g_right = G[k], G[k + 1]
+            y_left, y_right = Z[k, 1:1 + nc], Z[k + 1, 1:1 + nc]
             flips = changed_k
             if not flips.any():
                 t_star = left_t + hidden[k].min() * (right_t - left_t)
-                g_star = self.relation_values(rt, t_star, np.asarray(dense(t_star)).reshape(-1)[:nc])
+                y_star = np.asarray(dense(t_star)).reshape(-1)[:nc]
+                g_star = self.relation_values(rt, t_star, y_star)
                 flips = rt.changes(g_left, g_star, rt.truth(g_left), rt.truth(g_star)) & (hidden[k] < 1.0)
                 if flips.any():
-                    right_t, g_right = t_star, g_star
+                    right_t, y_right, g_right = t_star, y_star, g_star
             if flips.sum() == 1 and rt.ordered[flips].all() and rt.quiet(rt.truth(g_right), disarmed):
                 # One inequality flipped and nothing holds after it: nothing could fire in
                 # between, so there is no need to locate the flip.
                 flips = flips & False
             if flips.any():
-                event = self.locate(rt, dense, left_t, right_t, g_left, g_right, flips, discrete, disarmed)
+                event = self.locate(rt, dense, left_t, right_t, y_left, y_right, g_left, g_right, flips, discrete,
+                                    disarmed)
                 if event is not None:
                     return event
             if disarmed is not None and not rt.guard_holds(disarmed, rt.truth(G[k + 1])):
@@ -559,15 +562,24 @@ class _Run:
             y = np.asarray(dense(te)).reshape(-1)[:self.nc]
             self.rec.add(float(te), j, self.mode, np.concatenate([y, discrete]))
 
-    def locate(self, rt: _ModeRuntime, dense, t_a: float, t_b: float, g_a: np.ndarray, g_b: np.ndarray,
-               changed: np.ndarray, discrete: np.ndarray, disarmed: int | None):
+    def locate(self, rt: _ModeRuntime, dense, t_a: float, t_b: float, y_a: np.ndarray, y_b: np.ndarray,
+               g_a: np.ndarray, g_b: np.ndarray, changed: np.ndarray, discrete: np.ndarray,
+               disarmed: int | None):
         """Find, in time order, the crossings of the changed relations in
         [t_a, t_b]; return the first at which a guard is enabled or the
         invariant is left, or None if the changes trigger nothing."""
         nc = self.nc
+        # Every point evaluated, by time: brentq's root is one of its own evaluations and is
+        # then needed again (state and relations at the crossing), and the bracket's ends are
+        # known already, so that brentq sees exactly the end values the bracket was chosen on.
+        points: dict[float, tuple[np.ndarray, np.ndarray]] = {t_a: (y_a, g_a), t_b: (y_b, g_b)}
 
-        def y_at(time: float) -> np.ndarray:
-            return np.asarray(dense(time)).reshape(-1)[:nc]
+        def point(time: float) -> tuple[np.ndarray, np.ndarray]:
+            hit = points.get(time)
+            if hit is None:
+                y = np.asarray(dense(time)).reshape(-1)[:nc]
+                hit = points[time] = (y, self.relation_values(rt, time, y))
+            return hit
 
         crossings: list[tuple[float, int]] = []
         shared = rt.negated
@@ -592,7 +604,7 @@ class _Run:
                 level = 0.5 * (inner + edge)
 
             def f(time: float, k=k, level=level) -> float:
-                return self.relation_values(rt, time, y_at(time))[k] - level
+                return point(time)[1][k] - level
 
             fa, fb = g_a[k] - level, g_b[k] - level
             if fa == 0.0:
@@ -602,16 +614,7 @@ class _Run:
                 crossings.append((t_b, k))
                 continue
             xtol = rel_tol * max(1.0, abs(t_b))
-            try:
-                root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=rel_tol)
-            except ValueError:
-                # The interpolant at the bracket's ends differs from the step-end state by
-                # rounding, and here that flipped a sign: decide on the interpolant itself.
-                fa, fb = f(t_a), f(t_b)
-                if np.sign(fa) == np.sign(fb):
-                    crossings.append((t_b if abs(fb) < abs(fa) else t_a, k))
-                    continue
-                root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=rel_tol)
+            root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=rel_tol)
             f_root = f(root)
             if abs(f_root) > 10 * self.event_tol and np.sign(f_root) != np.sign(fb):
                 # A jump in the relation (a step function such as argmin): brentq brackets the
@@ -639,8 +642,7 @@ class _Run:
             group = [k for _, k in members]
             t_c = max(tc for tc, _ in members)
             handled += len(group)
-            y_c = y_at(t_c)
-            g_c = self.relation_values(rt, t_c, y_c)
+            y_c, g_c = point(t_c)
             if not _finite(g_c):
                 self.check_finite(g_c, f"a guard or invariant of mode '{self.mode}'", t_c,
                                   np.concatenate([y_c, discrete]))
