@@ -22,6 +22,7 @@ from scipy import integrate, optimize
 from .compile import Evaluator, ModeInfo, TransitionInfo, compiled, parameter_vector
 from .errors import ModelError, SimulationError
 from .expr import RelationKinds
+from .interpolant import scalar_interpolant
 from .model import Automaton
 from .trajectory import HybridTrajectory, Jump, Segment
 
@@ -529,7 +530,7 @@ class _Run:
             flips = changed_k
             if not flips.any():
                 t_star = left_t + hidden[k].min() * (right_t - left_t)
-                y_star = np.asarray(dense(t_star)).reshape(-1)[:nc]
+                y_star = scalar_interpolant(dense)(t_star)[:nc]
                 g_star = self.relation_values(rt, t_star, y_star)
                 flips = rt.changes(g_left, g_star, rt.truth(g_left), rt.truth(g_star)) & (hidden[k] < 1.0)
                 if flips.any():
@@ -573,11 +574,12 @@ class _Run:
         # then needed again (state and relations at the crossing), and the bracket's ends are
         # known already, so that brentq sees exactly the end values the bracket was chosen on.
         points: dict[float, tuple[np.ndarray, np.ndarray]] = {t_a: (y_a, g_a), t_b: (y_b, g_b)}
+        y_of = scalar_interpolant(dense)
 
         def point(time: float) -> tuple[np.ndarray, np.ndarray]:
             hit = points.get(time)
             if hit is None:
-                y = np.asarray(dense(time)).reshape(-1)[:nc]
+                y = y_of(time)[:nc]
                 hit = points[time] = (y, self.relation_values(rt, time, y))
             return hit
 
