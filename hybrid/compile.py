@@ -234,7 +234,8 @@ class Compiled:
             rate = ca.jtimes(rel, moving, ca.vertcat(ca.SX(1.0), info.flow)) if info.relations else ca.SX(0, 1)
             self.relation_rates[name] = ca.Function(f"relation_rates_{info.number}", [z], [ca.cse(ca.vertcat(rel, rate))])
             self.step_check[name] = crossing.step_check(self.relation_rates[name], info.relations, relation_index(info),
-                                                        [tr.guard for tr in info.transitions], info.invariant, z.shape[0])
+                                                        [tr.guard for tr in info.transitions], info.invariant, z.shape[0],
+                                                        n_c)
             self.negated[name] = _negated_pairs(info.relations, z)
             self.conditions[name] = _conditions(info)
             out = ca.vertcat(*info.outputs.values()) if info.outputs else ca.SX(0, 1)

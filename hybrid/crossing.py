@@ -4,9 +4,10 @@ one or two buffer calls rather than dozens of small numpy operations.
 For a mode with relations ``g`` (kinds le/lt/eq/ne, see :mod:`hybrid.expr`)
 and their rates ``r = dg/dt`` along the flow:
 
-* ``step_check(z, prev) -> (cur, status)``: ``cur = [g; r]`` at the step
-  end ``z``; ``prev = [t_a, tol, g_a, r_a]`` at the step start.  ``status``
-  is 1 when some relation changes truth over the step, may reach its
+* ``step_check(z, prev) -> (cur, [status, total])``: ``cur = [g; r]`` at
+  the step end ``z``; ``prev = [t_a, tol, g_a, r_a]`` at the step start;
+  ``total`` the sum of ``cur`` and of the continuous states (finite exactly
+  when all of them are, barring overflow).  ``status`` is 1 when some relation changes truth over the step, may reach its
   boundary inside it (its distance to the boundary is within twice the step
   times its largest rate), or has a hidden double crossing by the cubic
   Hermite test below; 0 otherwise, and the step needs no closer look.
@@ -106,7 +107,7 @@ def _possible(node: BoolExpr, index: Mapping[int, int], may_true: list, may_fals
 
 
 def step_check(rates: ca.Function, relations: Sequence[Relation], index: Mapping[int, int],
-               guards: Sequence[BoolExpr], invariant: BoolExpr | None, nz: int) -> ca.Function:
+               guards: Sequence[BoolExpr], invariant: BoolExpr | None, nz: int, n_continuous: int) -> ca.Function:
     """See the module docstring.  A relation that may cross matters only if it
     can make a guard hold or the invariant fail (x <= 0 alone cannot fire the
     guard x <= 0 and v < 0 while v stays positive), so ``status`` is 1 only
@@ -138,7 +139,10 @@ def step_check(rates: ca.Function, relations: Sequence[Relation], index: Mapping
         status = ca.logic_or(status, _possible(guard, index, may_true, may_false)[0])
     if invariant is not None:
         status = ca.logic_or(status, _possible(invariant, index, may_true, may_false)[1])
-    return ca.Function("step_check", [z, prev], [cur, status])
+    # A finite sum of the step end's state and of cur says that all of them are finite
+    # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
+    total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
+    return ca.Function("step_check", [z, prev], [cur, ca.vertcat(status, total)])
 
 
 def step_scan(rates: ca.Function, kinds: Sequence[str], nz: int, points: int) -> ca.Function:

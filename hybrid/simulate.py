@@ -444,10 +444,18 @@ class _Run:
             rt.prev[2:] = rt.rates()
             rt.Z[:] = z  # discrete states and parameters stay put during the flow
         t_prev, y_prev = t, y0[:nc].copy()
+        stalled = 0
         keep_dense, t_eval, nd, mode = self.dense_output, self.t_eval, self.nd, self.mode
         record_t, record_j, record_mode, record_x = self.rec.t.append, self.rec.j.append, self.rec.mode.append, self.rec.x.append
         while True:
-            message = solver.step()
+            try:
+                message = solver.step()
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                # e.g. BDF's finite-difference Jacobian meeting a NaN of the flow in a trial step.
+                state = np.concatenate([solver.y[:nc], discrete])
+                raise self.fail(f"the ODE solver failed in mode '{self.mode}': {exc} (raised by scipy's "
+                                f"{self.method.__name__} while trying a step from this state; is the flow "
+                                f"defined just past it?)", solver.t, state) from None
             if solver.status == "failed":
                 y_bad = solver.y
                 self.load(solver.t, np.concatenate([y_bad[:nc], discrete]))
@@ -457,13 +465,23 @@ class _Run:
                 raise self.fail(what, solver.t, np.concatenate([y_bad[:nc], discrete]))
             t_new = solver.t
             y_new = solver.y if nc else solver.y[:0]
+            if t_new <= t_prev:
+                # scipy's LSODA can report success without advancing (seen on x' = x**2 near its
+                # blow-up): without this the loop would never end.
+                stalled += 1
+                if stalled >= 10:
+                    raise self.fail(f"the ODE solver makes no progress in mode '{self.mode}' "
+                                    f"(a state may be escaping to infinity)", t_new,
+                                    np.concatenate([y_new, discrete]))
+                continue
+            stalled = 0
             dense = None
             if m:
                 z[0] = t_new
                 z[1:1 + nc] = y_new
                 rt.check()
                 current, status = rt.check.results
-                if not (math.isfinite(current.sum() + y_new.sum()) or (_finite(current) and _finite(y_new))):
+                if not (math.isfinite(status[1]) or (_finite(current) and _finite(y_new))):
                     what = "flow" if not _finite(y_new) else "a guard or invariant"
                     raise self.fail(f"the {what} of mode '{self.mode}' is not finite", t_new,
                                     np.concatenate([y_new, discrete]))

@@ -232,6 +232,30 @@ def test_nan_in_flow_guard_and_reset_raise_with_context():
         hybrid.simulate(bad_guard, 5.0)
 
 
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "DOP853", "RK23", "BDF", "Radau"])
+def test_finite_time_blow_up_ends_with_an_error_not_a_hang(method):
+    # x' = x**2 from x = 1 escapes at t = 1; the guard (on y only) stays finite all along, and
+    # scipy's LSODA stepper, left to itself, keeps reporting steps that do not advance.
+    blow_up = Automaton(name="blow", states=["x", "y"], params={}, modes=[Mode("m", {"x": "x*x", "y": "1"})],
+                        transitions=[Transition("m", "m", "y >= 5", {"y": "0"})],
+                        initial={"mode": "m", "state": {"x": 1.0, "y": 0.0}})
+    with pytest.raises(SimulationError, match="solver failed|makes no progress") as info:
+        hybrid.simulate(blow_up, 3.0, method=method)
+    assert info.value.t == pytest.approx(1.0, abs=1e-3) and info.value.state["x"] > 1e6
+    assert len(info.value.trajectory.t) < 100_000
+
+
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "BDF", "Radau"])
+def test_flow_undefined_past_a_point_ends_with_a_simulation_error(method):
+    # sqrt(x) is NaN once x < 0 (at t = 1); the guard does not depend on x or y.
+    undefined = Automaton(name="n", states=["x", "y"], params={}, modes=[Mode("m", {"x": "-1", "y": "sqrt(x)"})],
+                          transitions=[Transition("m", "m", "t >= 5", {"y": "0"})],
+                          initial={"mode": "m", "state": {"x": 1.0, "y": 0.0}})
+    with pytest.raises(SimulationError, match="not finite|solver failed") as info:
+        hybrid.simulate(undefined, 3.0, method=method)
+    assert info.value.mode == "m" and info.value.t == pytest.approx(1.0, abs=1e-3)
+
+
 def waypoint_model():
     return Automaton(
         name="waypoints", states=["x", "y"], discrete=["i"],
