@@ -321,19 +321,20 @@ class _Run:
             rt = self.runtime[self.mode]
             if rt.info.terminal:
                 return self.trajectory("terminal", f"terminal mode '{self.mode}' entered at t = {t:.10g}")
-            self.load(t, x)
-            g = rt.relations().copy()
-            if not _finite(g):
-                self.check_finite(g, f"a guard or invariant of mode '{self.mode}'", t, x)
-            truth = rt.truth(g)
-            values = rt.evaluate(truth).copy()
-            if disarmed is not None and not values[rt.position[disarmed]]:
-                disarmed = None
-            if pending is None:
-                enabled = rt.enabled(values, disarmed)
-            else:
+            if pending is not None:
                 # Decided where the crossing was located, on the truth just after it.
-                enabled, pending = pending, None
+                enabled, pending, values = pending, None, None
+            else:
+                self.load(t, x)
+                # Values and rates in one call: the flow that may follow starts from both.
+                start = rt.rates().copy()
+                g = start[:rt.m]
+                if not _finite(g):
+                    self.check_finite(g, f"a guard or invariant of mode '{self.mode}'", t, x)
+                values = rt.evaluate(rt.truth(g)).copy()
+                if disarmed is not None and not values[rt.position[disarmed]]:
+                    disarmed = None
+                enabled = rt.enabled(values, disarmed)
             if enabled:
                 tr = self.choose(enabled, t, x)
                 x = self.jump(tr, t, x, j)
@@ -359,7 +360,7 @@ class _Run:
                                        f"t = {t:.10g} and no guard is enabled")
             if t >= self.tf:
                 return self.trajectory("t_final", f"t_final = {self.tf:g} reached")
-            t, x, disarmed, stop, pending = self.flow(rt, t, x, j, disarmed)
+            t, x, disarmed, stop, pending = self.flow(rt, t, x, j, disarmed, start)
             if stop == "t_final":
                 return self.trajectory("t_final", f"t_final = {self.tf:g} reached")
             if stop == "blocked":
@@ -371,6 +372,13 @@ class _Run:
         Plain floats: this runs after every jump, on a handful of numbers."""
         if len(dwell) < self.zeno_window:
             return None
+        last, before = dwell[-1], dwell[-2]
+        if last >= self.zeno_dwell:
+            # Not chattering (that needs every dwell short); and the geometric test below
+            # extrapolates with the last ratio, so that ratio alone can rule it out.
+            r = last / before if before > 0 else 1.0
+            if not 0 < r < 1 or last * r / (1.0 - r) >= self.zeno_horizon * max(1.0, abs(t)):
+                return None
         d = list(dwell)
         if max(d) < self.zeno_dwell:
             r = d[-1] / d[-2] if d[-2] > 0 else 1.0
@@ -407,9 +415,10 @@ class _Run:
         self.rec.jumps.append(Jump(float(t), j, tr.source, tr.target, tr.name, self.rec.named(x), self.rec.named(post)))
         return post
 
-    def flow(self, rt: _ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None):
+    def flow(self, rt: _ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None, start: np.ndarray):
         """Integrate from (t, x) until a guard becomes enabled, the invariant
-        would be left, or t_final.  Returns (t, x, disarmed, stop, enabled)."""
+        would be left, or t_final; ``start`` holds the relations' values and
+        rates at (t, x).  Returns (t, x, disarmed, stop, enabled)."""
         nc = self.nc
         z = self.z
         self.load(t, x)
@@ -441,7 +450,7 @@ class _Run:
         if m:
             self.load(t, x)
             rt.prev[0] = t
-            rt.prev[2:] = rt.rates()
+            rt.prev[2:] = start
             rt.Z[:] = z  # discrete states and parameters stay put during the flow
         t_prev, y_prev = t, y0[:nc].copy()
         stalled = 0
@@ -505,13 +514,16 @@ class _Run:
                 dense = dense or solver.dense_output()
                 self.finish_segment(segment, dense, t_new)
                 self.record_flow(t_prev, t_new, dense, y_new, j, discrete)
+                y_prev = y_new.copy()
             else:
                 segment.t_end = t_new
                 record_t(t_new)
                 record_j(j)
                 record_mode(mode)
-                record_x(np.concatenate([y_new, discrete]) if nd else y_new.copy())
-            t_prev, y_prev = t_new, y_new.copy()
+                sample = np.concatenate([y_new, discrete]) if nd else y_new.copy()
+                record_x(sample)
+                y_prev = sample[:nc]  # the recorded copy: nothing writes to it
+            t_prev = t_new
             if self.progress is not None:
                 self.progress.update(t_new - self.t0 - self.progress.n)
             if solver.status == "finished" or t_new >= self.tf:
