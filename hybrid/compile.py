@@ -222,6 +222,7 @@ class Compiled:
         # whose crossings are therefore the same and are located once.
         self.negated: dict[str, dict[int, int]] = {}
         self._scans: dict[tuple[str, int], ca.Function] = {}
+        self._jacobians: dict[str, ca.Function] = {}
         self.outputs: dict[str, ca.Function] = {}
         for name, info in analysis.modes.items():
             self.flow[name] = ca.Function(f"flow_{info.number}", [z], [ca.cse(info.flow)])
@@ -242,6 +243,15 @@ class Compiled:
             self.outputs[name] = ca.Function(f"outputs_{info.number}", [z], [ca.cse(out)])
         self.reset = [ca.Function(f"reset_{tr.number}", [z], [ca.cse(tr.reset)]) for tr in analysis.transitions]
 
+
+    def flow_jacobian(self, mode: str) -> ca.Function:
+        """d(flow)/d(continuous states) of a mode, for implicit solvers (built on first use:
+        explicit methods never need it)."""
+        if mode not in self._jacobians:
+            info, n_c, z = self.analysis.modes[mode], self.analysis.n_continuous, self.analysis.z
+            jacobian = ca.jacobian(info.flow, z[1:1 + n_c]) if n_c else ca.SX(0, 0)
+            self._jacobians[mode] = ca.Function(f"flow_jacobian_{info.number}", [z], [ca.cse(ca.densify(jacobian))])
+        return self._jacobians[mode]
 
     def kinds(self, mode: str) -> list[str]:
         return [r.kind for r in self.analysis.modes[mode].relations]

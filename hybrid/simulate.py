@@ -63,6 +63,8 @@ class _ModeRuntime:
             self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, shapes))
             self.scan_views = self.scan_views[:3] + (self.scan_views[3].reshape(-1),)
         self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
+        self.comp = comp
+        self.jacobian: Evaluator | None = None
         self.kinds = RelationKinds([r.kind for r in info.relations], tol)
         self.truth = self.kinds.truth
         self.ordered, self.ne, self.has_eq = self.kinds.ordered, self.kinds.ne, self.kinds.has_eq
@@ -143,6 +145,7 @@ def simulate(
     zeno_dwell: float = 1e-9,
     zeno_window: int = 8,
     zeno_horizon: float = 1e-4,
+    jacobian: str = "exact",
     progress: bool = False,
 ) -> HybridTrajectory:
     """Simulate a hybrid automaton over ``t_span`` (``t_final`` or ``(t0, t_final)``).
@@ -160,6 +163,9 @@ def simulate(
     reported as Zeno (chattering), and so is a run of ``zeno_window`` jump
     intervals shrinking by a steady ratio once the extrapolated time left to
     the accumulation point is below ``zeno_horizon * max(1, |t|)``.
+    The implicit methods (Radau, BDF, LSODA when it switches to its stiff
+    method) get the flow's exact Jacobian, compiled by CasADi, unless
+    ``jacobian="finite-difference"`` asks for scipy's own approximation.
     ``progress=True`` shows a progress bar over simulated time (tqdm).
 
     >>> import hybrid
@@ -170,7 +176,7 @@ def simulate(
     """
     runner = _Run(automaton, t_span, x0, mode, params, method, rtol, atol, max_step, first_step,
                   max_jumps, t_eval, dense_output, event_tol, event_samples, ties, zeno_dwell, zeno_window,
-                  zeno_horizon)
+                  zeno_horizon, jacobian)
     if not progress:
         return runner.run()
     from tqdm import tqdm
@@ -184,7 +190,7 @@ def simulate(
 class _Run:
     def __init__(self, automaton, t_span, x0, mode, params, method, rtol, atol, max_step, first_step,
                  max_jumps, t_eval, dense_output, event_tol, event_samples, ties, zeno_dwell, zeno_window,
-                 zeno_horizon) -> None:
+                 zeno_horizon, jacobian) -> None:
         if not isinstance(automaton, Automaton):
             raise ModelError(f"simulate: expected a hybrid.Automaton, got {type(automaton).__name__}")
         self.automaton = automaton
@@ -205,6 +211,11 @@ class _Run:
         if ties not in ("error", "declaration"):
             raise ModelError("simulate: ties must be 'error' or 'declaration'")
         self.ties = ties
+        if jacobian not in ("exact", "finite-difference"):
+            raise ModelError("simulate: jacobian must be 'exact' or 'finite-difference'")
+        # scipy's implicit steppers take a Jacobian callable; the explicit ones have no use for it.
+        self.exact_jacobian = jacobian == "exact" and issubclass(method, (integrate.Radau, integrate.BDF,
+                                                                          integrate.LSODA))
         self.options = {"rtol": rtol, "atol": atol, "max_step": max_step}
         if first_step is not None:
             self.options["first_step"] = first_step
@@ -442,8 +453,20 @@ class _Run:
                 self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
         segment = Segment(j, self.mode, t, t, [t], [], discrete)
         self.rec.segments.append(segment)
+        options = self.options
+        if self.exact_jacobian and nc:
+            if rt.jacobian is None:
+                rt.jacobian = Evaluator(rt.comp.flow_jacobian(self.mode), z)
+            jacobian_eval = rt.jacobian
+
+            def jac(time: float, y: np.ndarray) -> np.ndarray:
+                z[0] = time
+                z[1:1 + nc] = y
+                return jacobian_eval().T.copy()  # CasADi is column-major: the buffer holds J transposed
+
+            options = {**options, "jac": jac}
         try:
-            solver = self.method(rhs_used, t, y0, self.tf, **self.options)
+            solver = self.method(rhs_used, t, y0, self.tf, **options)
         except ValueError as exc:
             raise ModelError(f"simulate: the solver rejected its options: {exc}") from None
         m = rt.m

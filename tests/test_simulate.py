@@ -409,3 +409,48 @@ def test_output_families_index_and_reduce(tmp_path):
         Automaton(name="bad", states=["x"], params={"q": 1.0},
                   modes=[Mode("m", {"x": "1"}, outputs={"d": {"foreach": {"k": "q"}, "value": "x"}})],
                   transitions=[], initial={"mode": "m", "state": {"x": 0.0}})
+
+
+def van_der_pol(mu=1000.0):
+    return Automaton(name="vdp", states=["x", "v"], discrete=["n"], params={"mu": mu},
+                     modes=[Mode("m", {"x": "v", "v": "mu*(1 - x*x)*v - x"})],
+                     transitions=[Transition("m", "m", "x <= 0", {"n": "n + 1"}, label="cross")],
+                     initial={"mode": "m", "state": {"x": 2.0, "v": 0.0, "n": 0}})
+
+
+def test_flow_jacobian_is_the_closed_form():
+    from hybrid.compile import Evaluator, compiled
+
+    x, v, mu = 1.5, 0.3, 1000.0
+    z = np.array([0.0, x, v, 0.0, mu])
+    jacobian = Evaluator(compiled(van_der_pol(mu)).flow_jacobian("m"), z)().T
+    np.testing.assert_array_equal(jacobian, [[0.0, 1.0], [-2.0 * mu * x * v - 1.0, mu * (1.0 - x * x)]])
+
+
+@pytest.mark.parametrize("base", ["Radau", "BDF", "LSODA"])
+def test_implicit_methods_get_the_exact_jacobian(base):
+    from scipy import integrate
+
+    calls = {"jac": 0}
+
+    class Counting(getattr(integrate, base)):
+        def __init__(self, fun, t0, y0, t_bound, jac=None, **options):
+            if jac is not None:
+                def counted(t, y):
+                    calls["jac"] += 1
+                    return jac(t, y)
+                options["jac"] = counted
+            super().__init__(fun, t0, y0, t_bound, **options)
+
+    model = van_der_pol()
+    exact = hybrid.simulate(model, 3000.0, method=Counting, rtol=1e-6, atol=1e-9)
+    assert calls["jac"] > 10  # the stiff relaxation phases do use it
+    calls["jac"] = 0
+    approximated = hybrid.simulate(model, 3000.0, method=Counting, rtol=1e-6, atol=1e-9,
+                                   jacobian="finite-difference")
+    assert calls["jac"] == 0
+    # Same physics either way: the relaxation oscillation crosses x = 0 near t = 807 and 2421.
+    assert len(exact.jumps) == len(approximated.jumps) == 2
+    np.testing.assert_allclose([jp.t for jp in exact.jumps], [jp.t for jp in approximated.jumps], rtol=1e-4)
+    with pytest.raises(ModelError, match="jacobian must be"):
+        hybrid.simulate(model, 1.0, jacobian="numeric")
