@@ -3,8 +3,8 @@
 A stiff hybrid model: a rod of n cells conducting heat (a method-of-lines chain, stiffness
 ratio ~ n^2), heated at its left end by a heater that a hysteresis thermostat on the
 right-end temperature switches on and off.  Both variants run side by side in one process
-with the same method and tolerances; prints median times, their ratio and the largest
-difference of the switching times.
+with the same method and tolerances; prints median times, their ratio, the solver's flow and
+Jacobian evaluations (``traj.stats``) and the largest difference of the switching times.
 
     python benchmarks/stiff.py [--cells 10 40] [--methods Radau BDF LSODA] [--repeats 5]
 """
@@ -50,8 +50,8 @@ def main() -> None:
     parser.add_argument("--t-final", type=float, default=200.0)
     args = parser.parse_args()
     options = {"rtol": 1e-6, "atol": 1e-8}
-    header = (f"{'cells':>5} {'method':>6} {'exact s':>9} {'fin.diff s':>11} {'ratio':>6} {'switches':>9} "
-              f"{'max |dt| of switches':>21}")
+    header = (f"{'cells':>5} {'method':>6} {'exact s':>9} {'fin.diff s':>11} {'ratio':>6} {'nfev exact':>11} "
+              f"{'nfev f.d.':>10} {'njev':>5} {'switches':>9} {'max |dt| of switches':>21}")
     print(header)
     print("-" * len(header))
     for cells in args.cells:
@@ -73,7 +73,7 @@ def main() -> None:
             count = f"{len(a)}" if len(a) == len(b) else f"{len(a)}/{len(b)}"
             print(f"{cells:5d} {method:>6} {statistics.median(times['exact']):9.3f} "
                   f"{statistics.median(times['finite-difference']):11.3f} {statistics.median(ratios):6.2f} "
-                  f"{count:>9} {gap:21.2e}")
+                  f"{exact.nfev:11d} {approx.nfev:10d} {exact.njev:5d} {count:>9} {gap:21.2e}")
 
 
 if __name__ == "__main__":

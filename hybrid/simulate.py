@@ -265,6 +265,9 @@ class _Run:
             raise ModelError(f"simulate: mode '{self.mode}' does not exist")
         self.rec = _Recorder(names)
         self.progress = None
+        # Solver work, as solve_ivp reports it: the flows finished so far, plus the running one.
+        self.counts = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0}
+        self.active = None
 
     # ---------------------------------------------------------------- utils
     def load(self, t: float, x: np.ndarray) -> None:
@@ -276,7 +279,14 @@ class _Run:
         self.z[1:1 + self.nc] = y
         return rt.relations().copy()
 
+    def fold_counts(self) -> None:
+        if self.active is not None:
+            for key in ("nfev", "njev", "nlu"):
+                self.counts[key] += int(getattr(self.active, key, 0))
+            self.active = None
+
     def trajectory(self, termination: str, message: str, zeno_time: float | None = None) -> HybridTrajectory:
+        self.fold_counts()
         rec = self.rec
         comp = compiled(self.automaton)
         automaton = self.automaton
@@ -301,7 +311,7 @@ class _Run:
         return HybridTrajectory(t=rec.t, j=rec.j, mode=rec.mode, x=np.array(rec.x).reshape(len(rec.t), -1),
                                 state_names=rec.names, jumps=rec.jumps, termination=termination,
                                 message=message, zeno_time=zeno_time, segments=rec.segments,
-                                outputs_fn=outputs_fn, automaton_name=automaton.name)
+                                outputs_fn=outputs_fn, automaton_name=automaton.name, stats=dict(self.counts))
 
     def fail(self, message: str, t: float, x: np.ndarray) -> SimulationError:
         traj = self.trajectory("error", message)
@@ -468,10 +478,13 @@ class _Run:
                 return jacobian_eval().T.copy()  # CasADi is column-major: the buffer holds J transposed
 
             options = {**options, "jac": jac}
+        self.fold_counts()
         try:
             solver = self.method(rhs_used, t, y0, self.tf, **options)
         except ValueError as exc:
             raise ModelError(f"simulate: the solver rejected its options: {exc}") from None
+        self.active = solver
+        counts = self.counts
         m = rt.m
         if m:
             self.load(t, x)
@@ -498,6 +511,7 @@ class _Run:
                 what = (f"the flow of mode '{self.mode}' is not finite" if not np.all(np.isfinite(values))
                         else f"the ODE solver failed in mode '{self.mode}': {message}")
                 raise self.fail(what, solver.t, np.concatenate([y_bad[:nc], discrete]))
+            counts["steps"] += 1
             t_new = solver.t
             y_new = solver.y if nc else solver.y[:0]
             if t_new <= t_prev:

@@ -44,11 +44,15 @@ class HybridTrajectory:
     ``termination`` is one of ``"t_final"``, ``"terminal"``, ``"zeno"``,
     ``"blocked"``, ``"max_jumps"``; ``status`` is 0 for ``t_final`` and
     ``terminal``, 1 otherwise; ``message`` says more, and for Zeno
-    ``zeno_time`` is the estimated accumulation time.
+    ``zeno_time`` is the estimated accumulation time.  ``stats`` counts the
+    solver's work over all flows: accepted ``steps``, and as in ``solve_ivp``
+    ``nfev`` (flow evaluations), ``njev`` (Jacobian evaluations), ``nlu``
+    (LU decompositions); also ``nfev``, ``njev``, ``nlu`` as attributes.
     """
 
     def __init__(self, *, t, j, mode, x, state_names, jumps, termination, message,
-                 zeno_time=None, segments=None, outputs_fn=None, outputs=None, automaton_name="") -> None:
+                 zeno_time=None, segments=None, outputs_fn=None, outputs=None, automaton_name="",
+                 stats=None) -> None:
         self.t = np.asarray(t, dtype=float)
         self.j = np.asarray(j, dtype=int)
         self.mode = np.asarray(mode, dtype=str)
@@ -59,9 +63,22 @@ class HybridTrajectory:
         self.message = message
         self.zeno_time = zeno_time
         self.automaton_name = automaton_name
+        self.stats: dict[str, int] = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0, **(stats or {})}
         self._segments: list[Segment] = segments or []
         self._outputs_fn = outputs_fn
         self._outputs: dict[str, np.ndarray] = dict(outputs or {})
+
+    @property
+    def nfev(self) -> int:
+        return self.stats["nfev"]
+
+    @property
+    def njev(self) -> int:
+        return self.stats["njev"]
+
+    @property
+    def nlu(self) -> int:
+        return self.stats["nlu"]
 
     @property
     def status(self) -> int:
@@ -156,7 +173,7 @@ class HybridTrajectory:
         """Write an ``.npz`` file (arrays plus JSON metadata; no pickle)."""
         meta = {"state_names": list(self.state_names), "jumps": [asdict(jp) for jp in self.jumps],
                 "termination": self.termination, "message": self.message, "zeno_time": self.zeno_time,
-                "automaton": self.automaton_name}
+                "automaton": self.automaton_name, "stats": self.stats}
         arrays = {"t": self.t, "j": self.j, "mode": self.mode, "x": self.x}
         for name in outputs or []:
             arrays[f"output:{name}"] = self.output(name)
@@ -170,12 +187,12 @@ class HybridTrajectory:
             return cls(t=data["t"], j=data["j"], mode=data["mode"], x=data["x"], state_names=meta["state_names"],
                        jumps=[Jump(**jp) for jp in meta["jumps"]], termination=meta["termination"],
                        message=meta["message"], zeno_time=meta["zeno_time"], outputs=outputs,
-                       automaton_name=meta.get("automaton", ""))
+                       automaton_name=meta.get("automaton", ""), stats=meta.get("stats"))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for JSON: samples, jumps and termination."""
         return {"automaton": self.automaton_name, "termination": self.termination, "message": self.message,
-                "zeno_time": self.zeno_time, "states": list(self.state_names),
+                "zeno_time": self.zeno_time, "stats": dict(self.stats), "states": list(self.state_names),
                 "t": self.t.tolist(), "j": self.j.tolist(), "mode": self.mode.tolist(), "x": self.x.tolist(),
                 "jumps": [asdict(jp) for jp in self.jumps]}
 

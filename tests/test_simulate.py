@@ -367,6 +367,7 @@ def test_save_load_npz(tmp_path):
     assert np.array_equal(back.t, traj.t) and np.array_equal(back.x, traj.x)
     assert list(back.mode) == list(traj.mode) and np.array_equal(back.j, traj.j)
     assert back.jumps == traj.jumps and back.termination == traj.termination
+    assert back.stats == traj.stats and traj.stats["steps"] > 0
     assert np.array_equal(back.output("error"), traj.output("error"))
     assert back.at(traj.t[5])["x"] == traj.x[5, 0]
     with pytest.raises(ValueError, match="dense_output=True"):
@@ -468,3 +469,18 @@ def test_implicit_methods_get_the_exact_jacobian(base):
     np.testing.assert_allclose([jp.t for jp in exact.jumps], [jp.t for jp in approximated.jumps], rtol=1e-4)
     with pytest.raises(ModelError, match="jacobian must be"):
         hybrid.simulate(model, 1.0, jacobian="numeric")
+
+
+@pytest.mark.parametrize("method", ["RK45", "Radau", "BDF", "LSODA"])
+def test_solver_statistics_are_those_of_solve_ivp(method):
+    from scipy.integrate import solve_ivp
+
+    model = van_der_pol(mu=10.0)
+    model = Automaton(name="vdp", states=["x", "v"], params={"mu": 10.0}, modes=[model.modes[0]], transitions=[],
+                      initial={"mode": "m", "state": {"x": 2.0, "v": 0.0}})
+    traj = hybrid.simulate(model, 30.0, method=method, rtol=1e-6, atol=1e-9, jacobian="finite-difference")
+    reference = solve_ivp(lambda t, y: [y[1], 10.0 * (1 - y[0] ** 2) * y[1] - y[0]], (0.0, 30.0), [2.0, 0.0],
+                          method=method, rtol=1e-6, atol=1e-9)
+    assert traj.stats["steps"] == len(reference.t) - 1
+    assert (traj.nfev, traj.njev, traj.nlu) == (reference.nfev, reference.njev, reference.nlu)
+    assert traj.nfev > 0 and (method == "RK45" or method == "LSODA" or traj.nlu > 0)
