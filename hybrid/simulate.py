@@ -513,7 +513,7 @@ class _Run:
             counts["steps"] += 1
             t_new = solver.t
             y_new = solver.y if nc else solver.y[:0]
-            if t_new <= t_prev:
+            if t_new <= t_prev and solver.status == "running":
                 # scipy's LSODA can report success without advancing (seen on x' = x**2 near its
                 # blow-up): without this the loop would never end.
                 stalled += 1
