@@ -86,6 +86,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"final state  {_format_state(traj.final_state)}")
     if traj.zeno_time is not None:
         print(f"zeno time    {traj.zeno_time:.10g}")
+    stats = traj.stats
+    print(f"solver       {args.method}: {stats['steps']} steps, {stats['nfev']} flow evaluations, "
+          f"{stats['njev']} Jacobians, {stats['nlu']} LU decompositions")
     if args.json:
         Path(args.json).write_text(json.dumps(traj.to_dict()) + "\n")
         print(f"wrote        {args.json}")

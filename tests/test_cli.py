@@ -14,6 +14,8 @@ def test_simulate_prints_termination_and_final_state(capsys, tmp_path):
     assert "termination  t_final" in text and "jumps        3" in text and "final state  x = " in text
     data = json.loads(out_json.read_text())
     assert data["termination"] == "t_final" and len(data["jumps"]) == 3
+    assert f"solver       LSODA: {data['stats']['steps']} steps, {data['stats']['nfev']} flow evaluations" in text
+    assert data["stats"]["steps"] > 0
     assert out_png.stat().st_size > 1000
 
 
