@@ -3,6 +3,7 @@
 state is the taken reset of its pre-jump state, and time never goes back."""
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -108,6 +109,7 @@ def nonlinear_automata(draw):
                      initial={"mode": "m0", "state": x0})
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy inside scipy, on purpose singular models
 @given(nonlinear_automata(), st.sampled_from(["LSODA", "RK45", "BDF", "Radau", "DOP853", "RK23"]))
 def test_nonlinear_random_automata_end_with_a_trajectory_or_a_simulation_error(model, method):
     import signal
