@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -555,6 +555,7 @@ class _Run:
                 self.record_flow(t_prev, t_new, dense, y_new, j, discrete)
                 y_prev = y_new.copy()
             else:
+                # _Recorder.add inlined (bound appends, no float conversions): this runs every step.
                 segment.t_end = t_new
                 record_t(t_new)
                 record_j(j)
@@ -591,7 +592,10 @@ class _Run:
             raise self.fail(f"a guard or invariant of mode '{self.mode}' is not finite", ts[k],
                             np.concatenate([Z[k, 1:1 + nc], discrete]))
         G = GR[:, :m]
-        for k in np.flatnonzero(flags):
+        flagged = np.flatnonzero(flags)
+        # One scalar view of the step's interpolant, shared by the hidden-crossing probes and locate.
+        y_of = scalar_interpolant(dense) if flagged.size else None
+        for k in flagged:
             changed_k = changed[k] != 0
             left_t, right_t = ts[k], ts[k + 1]
             g_left, g_right = G[k], G[k + 1]
@@ -599,7 +603,7 @@ class _Run:
             flips = changed_k
             if not flips.any():
                 t_star = left_t + hidden[k].min() * (right_t - left_t)
-                y_star = scalar_interpolant(dense)(t_star)[:nc]
+                y_star = y_of(t_star)[:nc]
                 g_star = self.relation_values(rt, t_star, y_star)
                 flips = rt.changes(g_left, g_star, rt.truth(g_left), rt.truth(g_star)) & (hidden[k] < 1.0)
                 if flips.any():
@@ -609,7 +613,7 @@ class _Run:
                 # between, so there is no need to locate the flip.
                 flips = flips & False
             if flips.any():
-                event = self.locate(rt, dense, left_t, right_t, y_left, y_right, g_left, g_right, flips, discrete,
+                event = self.locate(rt, y_of, left_t, right_t, y_left, y_right, g_left, g_right, flips, discrete,
                                     disarmed)
                 if event is not None:
                     return event
@@ -632,18 +636,18 @@ class _Run:
             y = np.asarray(dense(te)).reshape(-1)[:self.nc]
             self.rec.add(float(te), j, self.mode, np.concatenate([y, discrete]))
 
-    def locate(self, rt: _ModeRuntime, dense, t_a: float, t_b: float, y_a: np.ndarray, y_b: np.ndarray,
+    def locate(self, rt: _ModeRuntime, y_of: Callable[[float], np.ndarray], t_a: float, t_b: float, y_a: np.ndarray, y_b: np.ndarray,
                g_a: np.ndarray, g_b: np.ndarray, changed: np.ndarray, discrete: np.ndarray,
                disarmed: int | None):
         """Find, in time order, the crossings of the changed relations in
-        [t_a, t_b]; return the first at which a guard is enabled or the
-        invariant is left, or None if the changes trigger nothing."""
+        [t_a, t_b] (``y_of``: the step's interpolant at one time); return the
+        first at which a guard is enabled or the invariant is left, or None if
+        the changes trigger nothing."""
         nc = self.nc
         # Every point evaluated, by time: brentq's root is one of its own evaluations and is
         # then needed again (state and relations at the crossing), and the bracket's ends are
         # known already, so that brentq sees exactly the end values the bracket was chosen on.
         points: dict[float, tuple[np.ndarray, np.ndarray]] = {t_a: (y_a, g_a), t_b: (y_b, g_b)}
-        y_of = scalar_interpolant(dense)
 
         def point(time: float) -> tuple[np.ndarray, np.ndarray]:
             hit = points.get(time)

@@ -14,6 +14,7 @@ from tqdm import tqdm  # noqa: E402
 
 import hybrid  # noqa: E402
 from models import bouncing_ball, sampled_data, thermostat  # noqa: E402
+from models.plotting import save_figure  # noqa: E402
 
 
 def ball_figure(out: Path) -> None:
@@ -31,9 +32,7 @@ def ball_figure(out: Path) -> None:
     bottom.semilogy(sim, np.maximum(np.abs(sim - exact), 1e-17), "o", ms=3)
     bottom.set_ylabel("|impact time - closed form| [s]")
     bottom.set_xlabel("t [s]")
-    fig.tight_layout()
-    fig.savefig(out / "bouncing_ball.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "bouncing_ball.png", dpi=110)
 
 
 def thermostat_figure(out: Path) -> None:
@@ -48,9 +47,7 @@ def thermostat_figure(out: Path) -> None:
     ax.set_ylabel("temperature x [°C]")
     ax.set_title("Thermostat with hysteresis band [18, 22]")
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    fig.tight_layout()
-    fig.savefig(out / "thermostat.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "thermostat.png", dpi=110)
 
 
 def sampled_figure(out: Path) -> None:
@@ -62,9 +59,7 @@ def sampled_figure(out: Path) -> None:
     ax.plot(k * model.params["dt"], sampled_data.samples(model, len(k)), "k.", label="exact discretisation")
     ax.set_title("Zero-order-hold feedback on x' = x + u, u = -3 x every 0.1 s")
     ax.legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(out / "sampled_data.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "sampled_data.png", dpi=110)
 
 
 def graphs(out: Path) -> None:

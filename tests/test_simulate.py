@@ -157,11 +157,17 @@ def test_bounded_step_finds_what_sampling_alone_misses():
     assert traj.termination == "terminal" and traj.jumps[0].t == pytest.approx(30.0, abs=1e-9)
 
 
+def one_mode(flow, initial, *transitions, invariant=None):
+    """An automaton of one mode 'm' with the given flow and self-loops (guard, reset[, label])."""
+    return Automaton(name="one", states=list(initial), params={}, modes=[Mode("m", flow, invariant=invariant)],
+                     transitions=[Transition("m", "m", *tr) for tr in transitions],
+                     initial={"mode": "m", "state": dict(initial)})
+
+
 def test_terminal_blocked_and_max_jumps():
     ball = bouncing_ball.build()
     assert hybrid.simulate(ball, 100.0, max_jumps=5).termination == "max_jumps"
-    stuck = Automaton(name="stuck", states=["x"], params={}, modes=[Mode("m", {"x": "1"}, invariant="x <= 1")],
-                      transitions=[], initial={"mode": "m", "state": {"x": 0.0}})
+    stuck = one_mode({"x": "1"}, {"x": 0.0}, invariant="x <= 1")
     traj = hybrid.simulate(stuck, 5.0)
     assert traj.termination == "blocked" and traj.t[-1] == pytest.approx(1.0, abs=1e-9)
     start_outside = hybrid.simulate(stuck, 5.0, x0={"x": 2.0})
@@ -212,22 +218,17 @@ def test_priorities_and_ties():
 
 
 def test_nan_in_flow_guard_and_reset_raise_with_context():
-    sqrt_flow = Automaton(name="nan", states=["x"], params={}, modes=[Mode("m", {"x": "-sqrt(x) - 1"})],
-                          transitions=[], initial={"mode": "m", "state": {"x": 1.0}})
+    sqrt_flow = one_mode({"x": "-sqrt(x) - 1"}, {"x": 1.0})
     with pytest.raises(SimulationError, match="flow of mode 'm' is not finite") as info:
         hybrid.simulate(sqrt_flow, 5.0)
     err = info.value
     assert err.mode == "m" and err.t is not None and set(err.state) == {"x"}
     assert len(err.trajectory.t) >= 1 and err.trajectory.t[-1] <= 1.0
-    bad_reset = Automaton(name="inf", states=["x"], params={}, modes=[Mode("m", {"x": "-1"})],
-                          transitions=[Transition("m", "m", "x <= 0", {"x": "1/x"}, label="divide")],
-                          initial={"mode": "m", "state": {"x": 1.0}})
+    bad_reset = one_mode({"x": "-1"}, {"x": 1.0}, ("x <= 0", {"x": "1/x"}, 0, "divide"))
     with pytest.raises(SimulationError, match="reset of transition 'divide' is not finite") as info:
         hybrid.simulate(bad_reset, 5.0)
     assert info.value.t == pytest.approx(1.0, abs=1e-9)
-    bad_guard = Automaton(name="g", states=["x"], params={}, modes=[Mode("m", {"x": "-1"})],
-                          transitions=[Transition("m", "m", "log(x) <= -50")],
-                          initial={"mode": "m", "state": {"x": 1.0}})
+    bad_guard = one_mode({"x": "-1"}, {"x": 1.0}, ("log(x) <= -50",))
     with pytest.raises(SimulationError, match="guard or invariant of mode 'm' is not finite"):
         hybrid.simulate(bad_guard, 5.0)
 
@@ -236,9 +237,7 @@ def test_nan_in_flow_guard_and_reset_raise_with_context():
 def test_finite_time_blow_up_ends_with_an_error_not_a_hang(method):
     # x' = x**2 from x = 1 escapes at t = 1; the guard (on y only) stays finite all along, and
     # scipy's LSODA stepper, left to itself, keeps reporting steps that do not advance.
-    blow_up = Automaton(name="blow", states=["x", "y"], params={}, modes=[Mode("m", {"x": "x*x", "y": "1"})],
-                        transitions=[Transition("m", "m", "y >= 5", {"y": "0"})],
-                        initial={"mode": "m", "state": {"x": 1.0, "y": 0.0}})
+    blow_up = one_mode({"x": "x*x", "y": "1"}, {"x": 1.0, "y": 0.0}, ("y >= 5", {"y": "0"}))
     with pytest.raises(SimulationError, match="solver failed|makes no progress") as info:
         hybrid.simulate(blow_up, 3.0, method=method)
     assert info.value.t == pytest.approx(1.0, abs=1e-3) and info.value.state["x"] > 1e6
@@ -248,9 +247,7 @@ def test_finite_time_blow_up_ends_with_an_error_not_a_hang(method):
 @pytest.mark.parametrize("method", ["LSODA", "RK45", "BDF", "Radau"])
 def test_flow_undefined_past_a_point_ends_with_a_simulation_error(method):
     # sqrt(x) is NaN once x < 0 (at t = 1); the guard does not depend on x or y.
-    undefined = Automaton(name="n", states=["x", "y"], params={}, modes=[Mode("m", {"x": "-1", "y": "sqrt(x)"})],
-                          transitions=[Transition("m", "m", "t >= 5", {"y": "0"})],
-                          initial={"mode": "m", "state": {"x": 1.0, "y": 0.0}})
+    undefined = one_mode({"x": "-1", "y": "sqrt(x)"}, {"x": 1.0, "y": 0.0}, ("t >= 5", {"y": "0"}))
     with pytest.raises(SimulationError, match="not finite|solver failed") as info:
         hybrid.simulate(undefined, 3.0, method=method)
     assert info.value.mode == "m" and info.value.t == pytest.approx(1.0, abs=1e-3)
@@ -452,7 +449,7 @@ def test_implicit_methods_get_the_exact_jacobian(base):
     assert calls["jac"] == 0
     # Same physics either way: the relaxation oscillation crosses x = 0 near t = 807 and 2421.
     assert len(exact.jumps) == len(approximated.jumps) == 2
-    np.testing.assert_allclose([jp.t for jp in exact.jumps], [jp.t for jp in approximated.jumps], rtol=1e-4)
+    np.testing.assert_allclose([jp.t for jp in exact.jumps], [jp.t for jp in approximated.jumps], rtol=1e-6)
     with pytest.raises(ModelError, match="jacobian must be"):
         hybrid.simulate(model, 1.0, jacobian="numeric")
 
@@ -461,9 +458,7 @@ def test_implicit_methods_get_the_exact_jacobian(base):
 def test_solver_statistics_are_those_of_solve_ivp(method):
     from scipy.integrate import solve_ivp
 
-    model = van_der_pol(mu=10.0)
-    model = Automaton(name="vdp", states=["x", "v"], params={"mu": 10.0}, modes=[model.modes[0]], transitions=[],
-                      initial={"mode": "m", "state": {"x": 2.0, "v": 0.0}})
+    model = one_mode({"x": "v", "v": "10*(1 - x*x)*v - x"}, {"x": 2.0, "v": 0.0})
     traj = hybrid.simulate(model, 30.0, method=method, rtol=1e-6, atol=1e-9, jacobian="finite-difference")
     reference = solve_ivp(lambda t, y: [y[1], 10.0 * (1 - y[0] ** 2) * y[1] - y[0]], (0.0, 30.0), [2.0, 0.0],
                           method=method, rtol=1e-6, atol=1e-9)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from ..plotting import save_figure
 from .run import run
 from .scenario import random_scenario
 
@@ -259,9 +260,7 @@ def study_figures(rows: list[dict[str, Any]], path: str | Path, labels: tuple[st
         axes[1, col].axvline(0, color="k", lw=0.8)
         axes[1, col].set_xlabel(f"paired difference {name}({labels[1]}) - {name}({labels[0]})")
     fig.suptitle(f"{len(both)} environments where both runs reached the target")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 def write_study(rows: list[dict[str, Any]], out: str | Path, meta: dict[str, Any],

@@ -22,6 +22,7 @@ from tqdm import tqdm  # noqa: E402
 from models.navigation import Scenario, clearance, random_scenario, run  # noqa: E402
 from models.navigation.model import ADAPT_LABELS, APPROACH  # noqa: E402
 from models.navigation.plots import draw_run  # noqa: E402
+from models.plotting import save_figure  # noqa: E402
 
 FIG6 = Path(__file__).resolve().parent / "fig6_scenario.json"
 COLLISION = Path(__file__).resolve().parent / "collision_scene.json"
@@ -56,9 +57,7 @@ def fig4(out: Path) -> dict:
         ax.set_title(f"seed {seed}, {names[n]} avoidance: " + ax.get_title(), fontsize=9)
     fig.suptitle("Fig. 4: paths coloured by mode; dashed: the limit-cycle track planned when each obstacle "
                  "is first avoided")
-    fig.tight_layout()
-    fig.savefig(out / "nav_fig4_paths.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "nav_fig4_paths.png", dpi=100)
     return seeds
 
 
@@ -103,9 +102,7 @@ def fig5(out: Path, seed: int) -> None:
                     ax.axvline(jp.t, color="0.8", lw=0.6, zorder=0)
     fig.suptitle(f"Fig. 5: v and w without (left) and with (right) the adaptive function; "
                  f"10 obstacles, seed {seed}; grey lines: switches")
-    fig.tight_layout()
-    fig.savefig(out / "nav_fig5_controls.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "nav_fig5_controls.png", dpi=100)
 
 
 def search_fig6(max_seed: int = 400, n_obstacles: int = 10) -> dict:
@@ -157,9 +154,7 @@ def collision_figure(out: Path) -> None:
     ax.set_ylim(where["y"] - 3, where["y"] + 3)
     ax.set_title(f"shrunk by Hypothesis: a collision with the safety mode on\n(clearance "
                  f"{result.min_clearance:.3f} m; red: the robot at its closest approach)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "nav_collision_shrunk.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "nav_collision_shrunk.png", dpi=100)
 
 
 def fig6_and_7(out: Path) -> dict:
@@ -183,9 +178,7 @@ def fig6_and_7(out: Path) -> dict:
         ax.set_ylim(window[2], window[3])
     fig.suptitle(f"Fig. 6: seed {found['seed']}, without and with the safety mode (zoom on the closest approach; "
                  "grey: bodies, dotted: influence ellipses)")
-    fig.tight_layout()
-    fig.savefig(out / "nav_fig6_safety.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "nav_fig6_safety.png", dpi=100)
 
     result = results[True]
     t, values = resampled_outputs(scenario, result, True, True, ["G_v", "G_w", "T", "V"])
@@ -204,9 +197,7 @@ def fig6_and_7(out: Path) -> dict:
             for ax in axes:
                 ax.axvline(jp.t, color="0.8", lw=0.6, zorder=0)
     fig.suptitle("Fig. 7: adaptive functions with the safety mode, T(d), and the Lyapunov function")
-    fig.tight_layout()
-    fig.savefig(out / "nav_fig7_adaptive.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "nav_fig7_adaptive.png", dpi=100)
     return found
 
 
