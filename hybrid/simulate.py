@@ -88,13 +88,14 @@ class _ModeRuntime:
     def guard_holds(self, number: int, truth: np.ndarray) -> bool:
         return bool(self.evaluate(truth)[self.position[number]])
 
+    def still_held(self, disarmed: int | None, g: np.ndarray) -> int | None:
+        """The held-back transition, released (None) once its guard is seen false at values ``g``."""
+        return disarmed if disarmed is not None and self.guard_holds(disarmed, self.truth(g)) else None
+
     def quiet(self, truth: np.ndarray, disarmed: int | None) -> bool:
         """The invariant holds and no armed guard does."""
         values = self.evaluate(truth)
-        if not values[-1]:
-            return False
-        hits = np.flatnonzero(values[:-1])
-        return all(self.transitions[k].number == disarmed for k in hits)
+        return bool(values[-1]) and not self.enabled(values, disarmed)
 
     def changes(self, g_a: np.ndarray, g_b: np.ndarray, truth_a: np.ndarray, truth_b: np.ndarray) -> np.ndarray:
         """Relations whose truth flips between two points (or, for eq/ne, whose sign does)."""
@@ -545,8 +546,7 @@ class _Run:
                             return t_event, x_event, disarmed, stop, enabled
                 rt.prev[0] = t_new
                 rt.prev[2:] = current
-                if disarmed is not None and not rt.guard_holds(disarmed, rt.truth(current[:m])):
-                    disarmed = None
+                disarmed = rt.still_held(disarmed, current[:m])
             elif not _finite(y_new):
                 raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
             if keep_dense or t_eval is not None:
@@ -617,8 +617,7 @@ class _Run:
                                     disarmed)
                 if event is not None:
                     return event
-            if disarmed is not None and not rt.guard_holds(disarmed, rt.truth(G[k + 1])):
-                disarmed = None
+            disarmed = rt.still_held(disarmed, G[k + 1])
         return None, None, disarmed, None, None
 
     def finish_segment(self, segment: Segment, dense, t_end: float) -> None:

@@ -61,7 +61,7 @@ def fit_ellipse(x: np.ndarray, y: np.ndarray, weights: np.ndarray | None = None
     M = S1 + S2 @ T
     M = np.array([M[2] / 2, -M[1], M[0] / 2])
     try:
-        values, vectors = np.linalg.eig(M)
+        _, vectors = np.linalg.eig(M)
     except np.linalg.LinAlgError:
         return None
     vectors = np.real(vectors)

@@ -63,7 +63,7 @@ def visibility_graph(scenario: Scenario, per_obstacle: int = 16, inflate: float 
     inside[:2] = False
     keep = np.flatnonzero(~inside)
     graph = nx.Graph()
-    for n, idx in enumerate(keep):
+    for idx in keep:
         graph.add_node(tuple(map(float, pts[idx])), kind="start" if idx == 0 else "target" if idx == 1 else "corner")
     i, j = np.triu_indices(len(keep), k=1)
     a, b = pts[keep[i]], pts[keep[j]]
