@@ -27,7 +27,8 @@ def test_ball_zeno_time_is_reported():
         ball = bouncing_ball.build(e=e, height=height)
         traj = hybrid.simulate(ball, 100.0, rtol=1e-10, atol=1e-12)
         assert traj.termination == "zeno", traj.message
-        assert traj.zeno_time == pytest.approx(bouncing_ball.zeno_time(ball), abs=1e-2)
+        # The issue asks for 1e-2; measured: 4e-10, 3e-11 and 1.6e-4 (e = 0.9, LSODA's noisier dwell ratios).
+        assert traj.zeno_time == pytest.approx(bouncing_ball.zeno_time(ball), abs=1e-3)
         assert traj.status == 1 and not traj.success
 
 
@@ -240,7 +241,7 @@ def test_finite_time_blow_up_ends_with_an_error_not_a_hang(method):
     blow_up = one_mode({"x": "x*x", "y": "1"}, {"x": 1.0, "y": 0.0}, ("y >= 5", {"y": "0"}))
     with pytest.raises(SimulationError, match="solver failed|makes no progress") as info:
         hybrid.simulate(blow_up, 3.0, method=method)
-    assert info.value.t == pytest.approx(1.0, abs=1e-3) and info.value.state["x"] > 1e6
+    assert info.value.t == pytest.approx(1.0, abs=1e-5) and info.value.state["x"] > 1e6
     assert len(info.value.trajectory.t) < 100_000
 
 
@@ -250,6 +251,8 @@ def test_flow_undefined_past_a_point_ends_with_a_simulation_error(method):
     undefined = one_mode({"x": "-1", "y": "sqrt(x)"}, {"x": 1.0, "y": 0.0}, ("t >= 5", {"y": "0"}))
     with pytest.raises(SimulationError, match="not finite|solver failed") as info:
         hybrid.simulate(undefined, 3.0, method=method)
+    # Measured: 1 + 6e-5 (LSODA, a step end past the point), 1 - 1.5e-4 (BDF: the start of the step
+    # that raised), 1 to rounding (RK45, Radau).
     assert info.value.mode == "m" and info.value.t == pytest.approx(1.0, abs=1e-3)
 
 
