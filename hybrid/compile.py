@@ -49,6 +49,10 @@ class ModeInfo:
     invariant: BoolExpr | None
     transitions: list[TransitionInfo]
     relations: list[Relation] = field(default_factory=list)
+    # positions in ``relations`` of the record-only events' zero-crossing functions
+    event_relations: list[int] = field(default_factory=list)
+    event_specs: list = field(default_factory=list)      # hybrid.Event, in event_relations order
+    event_atoms: list[Relation] = field(default_factory=list)
     output_arrays: dict[str, list[ca.SX]] = field(default_factory=dict)
     scope: Scope | None = None
 
@@ -64,15 +68,19 @@ class Analysis:
     transitions: list[TransitionInfo]
 
 
-def analyse(automaton: "Automaton") -> Analysis:
-    """Parse every expression of the automaton; raises ModelError on any problem."""
-    t = ca.SX.sym("t")
+def analyse(automaton: "Automaton", reverse: bool = False) -> Analysis:
+    """Parse every expression of the automaton; raises ModelError on any problem.
+
+    ``reverse=True`` builds the time-reversed automaton for backward runs: z[0] is
+    tau = -t, every expression reads t = -tau, and the flows are negated."""
+    tau = ca.SX.sym("t")
+    t = -tau if reverse else tau
     state_syms = {s: ca.SX.sym(s) for s in automaton.states}
     discrete_syms = {s: ca.SX.sym(s) for s in automaton.discrete}
     scalar_params: dict[str, ca.SX] = {}
     arrays: dict[str, list[ca.SX]] = {}
     param_slices: dict[str, slice] = {}
-    z_parts = [t, *state_syms.values(), *discrete_syms.values()]
+    z_parts = [tau, *state_syms.values(), *discrete_syms.values()]
     names = ["t", *state_syms, *discrete_syms]
     for pname, value in automaton.params.items():
         start = len(z_parts)
@@ -118,11 +126,19 @@ def analyse(automaton: "Automaton") -> Analysis:
             scope.arrays[oname] = elements
         flow = [parse_number(mode.flow[s], scope, f"{where}, flow of '{s}'") if s in mode.flow else ca.SX(0.0)
                 for s in automaton.states]
+        if reverse:
+            flow = [-f for f in flow]
         invariant = None
         if mode.invariant is not None:
             invariant = parse_condition(mode.invariant, scope, f"{where}, invariant")
+        event_specs = list(mode.events) + list(automaton.events)
+        event_atoms = []
+        for spec in event_specs:
+            g = parse_number(spec.expr, scope, f"{where}, event '{spec.name}'")
+            event_atoms.append(Relation(g, "eq", spec.name, g == 0, ca.fabs(g)))
         modes[mode.name] = ModeInfo(mode.name, number, mode.terminal, ca.vertcat(*flow) if flow else ca.SX(0, 1),
-                                    outputs, invariant, [], output_arrays=output_arrays, scope=scope)
+                                    outputs, invariant, [], output_arrays=output_arrays, scope=scope,
+                                    event_specs=event_specs, event_atoms=event_atoms)
 
     transitions: list[TransitionInfo] = []
     for template, tr in enumerate(automaton.transitions):
@@ -157,8 +173,11 @@ def analyse(automaton: "Automaton") -> Analysis:
         conditions = ([info.invariant] if info.invariant is not None else []) + [tr.guard for tr in info.transitions]
         for cond in conditions:
             for rel in relations(cond):
-                seen.setdefault((rel.kind, str(rel.g)), rel)
+                seen.setdefault(relation_key(rel), rel)
         info.relations = list(seen.values())
+        # Events are never shared with guards: their crossings are recorded, not decided on.
+        info.event_relations = list(range(len(info.relations), len(info.relations) + len(info.event_atoms)))
+        info.relations += info.event_atoms
 
     return Analysis(z, names, len(state_syms), len(discrete_syms), param_slices, modes, transitions)
 
@@ -213,8 +232,9 @@ class Compiled:
         self.analysis = analysis
         z = analysis.z
         self.flow: dict[str, ca.Function] = {}
-        self.relations: dict[str, ca.Function] = {}
-        self.relation_rates: dict[str, ca.Function] = {}
+        # [g; dg/dt; d2g/dt2; scale] of the mode's relations (hybrid.crossing)
+        self.relation_state: dict[str, ca.Function] = {}
+        self.condition_sets: dict[str, crossing.Conditions] = {}
         self.step_check: dict[str, ca.Function] = {}
         # truth of the relations (0/1) -> [every outgoing guard..., invariant]
         self.conditions: dict[str, ca.Function] = {}
@@ -224,19 +244,27 @@ class Compiled:
         self._scans: dict[tuple[str, int], ca.Function] = {}
         self._jacobians: dict[str, ca.Function] = {}
         self.outputs: dict[str, ca.Function] = {}
+        n_c = analysis.n_continuous
+        moving = ca.vertcat(z[0], z[1:1 + n_c])
         for name, info in analysis.modes.items():
             self.flow[name] = ca.Function(f"flow_{info.number}", [z], [ca.cse(info.flow)])
-            rel = ca.vertcat(*[r.g for r in info.relations]) if info.relations else ca.SX(0, 1)
-            self.relations[name] = ca.Function(f"relations_{info.number}", [z], [ca.cse(rel)])
-            # Relation values and their time derivatives along the flow (a Jacobian-vector
-            # product): the rates tell which relations may cross within a step.
-            n_c = analysis.n_continuous
-            moving = ca.vertcat(z[0], z[1:1 + n_c])
-            rate = ca.jtimes(rel, moving, ca.vertcat(ca.SX(1.0), info.flow)) if info.relations else ca.SX(0, 1)
-            self.relation_rates[name] = ca.Function(f"relation_rates_{info.number}", [z], [ca.cse(ca.vertcat(rel, rate))])
-            self.step_check[name] = crossing.step_check(self.relation_rates[name], info.relations, relation_index(info),
-                                                        [tr.guard for tr in info.transitions], info.invariant, z.shape[0],
-                                                        n_c)
+            # Per relation: value, first and second time derivatives along the flow (Jacobian-
+            # vector products), and scale; the tests of hybrid.crossing need all four.
+            if info.relations:
+                along = ca.vertcat(ca.SX(1.0), info.flow)
+                rel = ca.vertcat(*[r.g for r in info.relations])
+                rate = ca.jtimes(rel, moving, along)
+                curvature = ca.jtimes(rate, moving, along)
+                scale = ca.vertcat(*[r.scale if r.scale is not None else ca.fabs(r.g) for r in info.relations])
+                state = ca.vertcat(rel, rate, curvature, scale)
+            else:
+                state = ca.SX(0, 1)
+            self.relation_state[name] = ca.Function(f"relation_state_{info.number}", [z], [ca.cse(state)])
+            self.condition_sets[name] = crossing.Conditions(info.relations, relation_index(info),
+                                                            [tr.guard for tr in info.transitions], info.invariant,
+                                                            info.event_relations)
+            self.step_check[name] = crossing.step_check(self.relation_state[name], self.condition_sets[name],
+                                                        z.shape[0], n_c)
             self.negated[name] = _negated_pairs(info.relations, z)
             self.conditions[name] = _conditions(info)
             out = ca.vertcat(*info.outputs.values()) if info.outputs else ca.SX(0, 1)
@@ -260,7 +288,7 @@ class Compiled:
         """The in-step scan of a mode's relations on ``points`` points (built on first use)."""
         key = (mode, points)
         if key not in self._scans:
-            self._scans[key] = crossing.step_scan(self.relation_rates[mode], self.kinds(mode),
+            self._scans[key] = crossing.step_scan(self.relation_state[mode], self.condition_sets[mode],
                                                   self.analysis.z.shape[0], points)
         return self._scans[key]
 
@@ -268,12 +296,22 @@ class Compiled:
 def relation_index(info: ModeInfo) -> dict[int, int]:
     """id(relation atom) -> its position among the mode's relations.  Atoms
     of different guards with the same kind and g share one position."""
-    position = {(r.kind, str(r.g)): k for k, r in enumerate(info.relations)}
+    events = set(info.event_relations)
+    position = {relation_key(r): k for k, r in enumerate(info.relations) if k not in events}
     index: dict[int, int] = {}
     for cond in ([info.invariant] if info.invariant is not None else []) + [tr.guard for tr in info.transitions]:
         for rel in relations(cond):
-            index[id(rel)] = position[(rel.kind, str(rel.g))]
+            index[id(rel)] = position[relation_key(rel)]
     return index
+
+
+def relation_key(rel: Relation) -> tuple[str, str]:
+    """What makes two relation atoms one: the kind and the exact expression graph.
+    ``str(g)`` is no key: CasADi prints constants to about six digits, so
+    ``u >= 100.0001`` and ``u >= 100.0004`` would print alike.  CasADi's own
+    serialisation keeps every constant to the bit (and the symbols by name, which
+    are unique within an automaton)."""
+    return rel.kind, rel.g.serialize()
 
 
 def _conditions(info: ModeInfo) -> ca.Function:
@@ -342,21 +380,25 @@ def _shared(automaton: "Automaton") -> dict:
     return entry
 
 
-def analysis_of(automaton: "Automaton") -> Analysis:
+def analysis_of(automaton: "Automaton", reverse: bool = False) -> Analysis:
     entry = _shared(automaton)
-    if "analysis" not in entry:
-        entry["analysis"] = analyse(automaton)
-    return entry["analysis"]
+    key = "analysis_reverse" if reverse else "analysis"
+    if key not in entry:
+        entry[key] = analyse(automaton, reverse)
+    return entry[key]
 
 
-def compiled(automaton: "Automaton") -> Compiled:
+def compiled(automaton: "Automaton", reverse: bool = False) -> Compiled:
+    """The automaton's compiled functions (``reverse``: of its time reversal, for
+    backward runs), built once per structure."""
     cache = automaton._cache
-    if "compiled" not in cache:
+    key = "compiled_reverse" if reverse else "compiled"
+    if key not in cache:
         entry = _shared(automaton)
-        if "compiled" not in entry:
-            entry["compiled"] = Compiled(cache["analysis"])
-        cache["compiled"] = entry["compiled"]
-    return cache["compiled"]
+        if key not in entry:
+            entry[key] = Compiled(analysis_of(automaton, reverse) if reverse else cache["analysis"])
+        cache[key] = entry[key]
+    return cache[key]
 
 
 class Evaluator:

@@ -1,26 +1,44 @@
 """Crossing detection as compiled CasADi functions, so a solver step costs
 one or two buffer calls rather than dozens of small numpy operations.
 
-For a mode with relations ``g`` (kinds le/lt/eq/ne, see :mod:`hybrid.expr`)
-and their rates ``r = dg/dt`` along the flow:
+Every point carries, per relation ``g`` of a mode (kinds le/lt/eq/ne, see
+:mod:`hybrid.expr`), its *relation state* ``R = [g; r; c; s]``: the value,
+its first and second time derivatives along the flow (``r = dg/dt``,
+``c = d2g/dt2``, CasADi Jacobian-vector products) and its scale
+``s = |a| + |b|`` (for the comparison of ``a`` with ``b``).  The relation's
+tolerance at the point is ``tol = event_tol * (s + |r| |t|)``: the rounding
+level of g itself and of g over a few ulps of t (docs/semantics.md).
 
-* ``step_check(z, prev) -> (cur, [status, total])``: ``cur = [g; r]`` at
-  the step end ``z``; ``prev = [t_a, tol, g_a, r_a]`` at the step start;
+Between two points a and b, h apart, a relation is tested three ways:
+
+* **changed**: its truth differs at a and b (for eq/ne: or its sign does);
+* **hidden**: the cubic Hermite fit ``p(s)`` (values and first derivatives at
+  both ends, s in [0, 1]) has an extremum across the boundary while both
+  ends lie on one side: two crossings between two points;
+* **uncertified**: the fit does not keep its distance from the boundary by
+  more than a bound on how far the relation may stray from it.  The quintic
+  Hermite fit q (values, first *and second* derivatives at both ends)
+  differs from p by ``s^2 (1-s)^2 (d0 (1-s) + d1 s) / 2``, with d0, d1 the
+  mismatches of the second derivatives (in units of s); so
+  ``|q - p| <= max(|d0|, |d1|) / 32``.  A relation is *certified* crossing-free
+  on the interval when ``min |p - edge|`` over [0, 1] exceeds twice that
+  bound: then q cannot reach the boundary either.  This is exact for
+  relations that are polynomials of degree <= 5 in t along the flow and
+  otherwise holds as far as q models the relation; an interval left
+  uncertified is scanned at more points (hybrid.locate), where the bound
+  shrinks like h^4, until it is certified or reaches the resolution limit.
+
+* ``step_check(z, prev) -> (cur, [status, total])``: ``cur`` is R at the
+  step end ``z``, ``prev = [t_a, event_tol, R_a]`` at the step start;
   ``total`` the sum of ``cur`` and of the continuous states (finite exactly
-  when all of them are, barring overflow).  ``status`` is 1 when some relation changes truth over the step, may reach its
-  boundary inside it (its distance to the boundary is within twice the step
-  times its largest rate), or has a hidden double crossing by the cubic
-  Hermite test below; 0 otherwise, and the step needs no closer look.
-* ``step_scan(Z, tol) -> (GR, changed, hidden, flags)`` on P points (the
-  step's ends and interior samples of its dense output): values and rates at
-  every point, per interval and relation whether the truth changes and the
-  position s in (0, 1) of a hidden crossing (2 where there is none), and per
-  interval whether either happens.
-
-The Hermite test fits, on an interval of length h, the cubic p(s) with
-p(0) = g_a, p(1) = g_b, p'(0) = h r_a, p'(1) = h r_b and flags a relation
-whose ends lie on one side of its boundary while an extremum of p lies on
-the other: two crossings between two points, invisible to a sign check.
+  when all of them are, barring overflow).  ``status`` is 1 when some guard
+  may hold, the invariant may fail, or an event may cross, given the three
+  tests (three-valued evaluation of the conditions); 0 means the step needs
+  no closer look.
+* ``step_scan(Z, event_tol) -> (R, changed, hidden, uncertified, status)`` on
+  P points (columns of Z): R at every point, and per interval and relation
+  the three tests (``hidden`` as the position s in (0, 1) of the extremum, 2
+  where there is none), and per interval the status as above.
 """
 
 from __future__ import annotations
@@ -43,26 +61,43 @@ class _Kinds:
 
         self.le, self.lt, self.eq, self.ne = (mask(k) for k in ("le", "lt", "eq", "ne"))
         self.band = self.eq + self.ne
+        self.m = len(kinds)
 
     def truth(self, g: ca.SX, tol: ca.SX) -> ca.SX:
         return (self.le * (g <= tol) + self.lt * (g < -tol)
                 + self.eq * (ca.fabs(g) <= tol) + self.ne * (ca.fabs(g) > tol))
 
-    def edge(self, tol: ca.SX) -> ca.SX:
-        return (self.le - self.lt) * tol
+    def tolerance(self, t: ca.SX, R: ca.SX, event_tol: ca.SX) -> ca.SX:
+        m = self.m
+        return event_tol * (R[3 * m:] + ca.fabs(R[m:2 * m]) * ca.fabs(t))
 
-    def changed(self, g_a: ca.SX, g_b: ca.SX, tol: ca.SX) -> ca.SX:
-        flip = self.truth(g_a, tol) != self.truth(g_b, tol)
-        return ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
+    def tests(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
+              event_tol: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """(changed, hidden position, uncertified) of every relation over one interval."""
+        m = self.m
+        g_a, r_a, c_a = R_a[:m], R_a[m:2 * m], R_a[2 * m:3 * m]
+        g_b, r_b, c_b = R_b[:m], R_b[m:2 * m], R_b[2 * m:3 * m]
+        tol_a, tol_b = self.tolerance(t_a, R_a, event_tol), self.tolerance(t_b, R_b, event_tol)
+        flip = self.truth(g_a, tol_a) != self.truth(g_b, tol_b)
+        changed = ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
+        tol = ca.fmax(tol_a, tol_b)
+        edge = (self.le - self.lt) * tol
+        d, e = g_a - edge, g_b - edge
+        C, D = h * r_a, h * r_b
+        B = 3.0 * (e - d) - 2.0 * C - D
+        A = 2.0 * (d - e) + C + D
+        hidden, nearest = _extrema(A, B, C, d, e)
+        mismatch = ca.fmax(ca.fabs(h * h * c_a - 2.0 * B), ca.fabs(h * h * c_b - (6.0 * A + 2.0 * B)))
+        margin = mismatch / 16.0 + self.band * tol
+        same_side = ca.sign(d) == ca.sign(e)
+        uncertified = ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest <= margin)
+        return changed, hidden, uncertified
 
 
-def _hidden(h, d, r_a, e, r_b) -> ca.SX:
-    """Elementwise: s in (0, 1) of a Hermite extremum across the boundary
-    (d, e: end values minus the boundary), else 2."""
-    C = h * r_a
-    D = h * r_b
-    B = 3.0 * (e - d) - 2.0 * C - D
-    A = 2.0 * (d - e) + C + D
+def _extrema(A, B, C, d, e) -> tuple[ca.SX, ca.SX]:
+    """For p(s) = A s^3 + B s^2 + C s + d on [0, 1] (elementwise; e = p(1)):
+    the position in (0, 1) of an extremum on the other side of 0 from both ends
+    (2 where there is none), and min |p| over the ends and the interior extrema."""
     disc = B * B - 3.0 * A * C
     root = ca.sqrt(ca.fmax(disc, 0.0))
     cubic = ca.fabs(A) > 1e-12 * (ca.fabs(B) + ca.fabs(C) + 1e-300)
@@ -71,17 +106,19 @@ def _hidden(h, d, r_a, e, r_b) -> ca.SX:
     safe_b = ca.if_else(B == 0, 1.0, 2.0 * B)
     linear = ca.if_else(B == 0, 2.0, -C / safe_b)
     best = 2.0 * ca.SX.ones(d.shape)
+    nearest = ca.fmin(ca.fabs(d), ca.fabs(e))
     for sign in (1.0, -1.0):
         s = ca.if_else(cubic, (-B + sign * root) / safe_a, linear)
         p = ((A * s + B) * s + C) * s + d
-        across = ca.logic_and(ca.logic_and(ca.logic_and(disc >= 0, s > 0), ca.logic_and(s < 1, same_side)),
-                              ca.sign(p) != ca.sign(d))
+        inside = ca.logic_and(ca.logic_and(disc >= 0, s > 0), s < 1)
+        across = ca.logic_and(ca.logic_and(inside, same_side), ca.sign(p) != ca.sign(d))
         best = ca.if_else(ca.logic_and(across, s < best), s, best)
-    return best
+        nearest = ca.if_else(inside, ca.fmin(nearest, ca.fabs(p)), nearest)
+    return best, nearest
 
 
 def _possible(node: BoolExpr, index: Mapping[int, int], may_true: list, may_false: list) -> tuple[ca.SX, ca.SX]:
-    """(may hold, may fail) somewhere in the step, from the relations' own."""
+    """(may hold, may fail) somewhere in the interval, from the relations' own."""
     if isinstance(node, Relation):
         k = index[id(node)]
         return may_true[k], may_false[k]
@@ -106,60 +143,66 @@ def _possible(node: BoolExpr, index: Mapping[int, int], may_true: list, may_fals
     return ca.SX(float(node.value)), ca.SX(float(not node.value))
 
 
-def step_check(rates: ca.Function, relations: Sequence[Relation], index: Mapping[int, int],
-               guards: Sequence[BoolExpr], invariant: BoolExpr | None, nz: int, n_continuous: int) -> ca.Function:
-    """See the module docstring.  A relation that may cross matters only if it
-    can make a guard hold or the invariant fail (x <= 0 alone cannot fire the
-    guard x <= 0 and v < 0 while v stays positive), so ``status`` is 1 only
-    when some guard may hold, or the invariant may fail, within the step."""
-    kinds = _Kinds([r.kind for r in relations])
-    m = len(relations)
+class Conditions:
+    """What a mode's relations decide: its guards, its invariant, and the relations
+    that are record-only events (their crossings matter whatever the guards)."""
+
+    def __init__(self, relations: Sequence[Relation], index: Mapping[int, int], guards: Sequence[BoolExpr],
+                 invariant: BoolExpr | None, events: Sequence[int]) -> None:
+        self.kinds = _Kinds([r.kind for r in relations])
+        self.index, self.guards, self.invariant, self.events = index, list(guards), invariant, list(events)
+
+    def status(self, g_a: ca.SX, g_b: ca.SX, tol_a: ca.SX, tol_b: ca.SX, moving: ca.SX) -> ca.SX:
+        """1 when, with the relations that may move, some guard may hold, the invariant
+        may fail, or an event may cross within the interval."""
+        kinds, m = self.kinds, self.kinds.m
+        true_a, true_b = kinds.truth(g_a, tol_a), kinds.truth(g_b, tol_b)
+        may_true = ca.logic_or(ca.logic_or(true_a, true_b), moving)
+        may_false = ca.logic_or(ca.logic_or(ca.logic_not(true_a), ca.logic_not(true_b)), moving)
+        may_true = [may_true[k] for k in range(m)]
+        may_false = [may_false[k] for k in range(m)]
+        status = ca.SX(0.0)
+        for guard in self.guards:
+            status = ca.logic_or(status, _possible(guard, self.index, may_true, may_false)[0])
+        if self.invariant is not None:
+            status = ca.logic_or(status, _possible(self.invariant, self.index, may_true, may_false)[1])
+        for k in self.events:
+            status = ca.logic_or(status, moving[k])
+        return status
+
+    def interval(self, t_a, R_a, t_b, R_b, event_tol):
+        kinds, m = self.kinds, self.kinds.m
+        changed, hidden, uncertified = kinds.tests(t_b - t_a, t_a, R_a, t_b, R_b, event_tol)
+        moving = ca.logic_or(ca.logic_or(changed, hidden < 1.0), uncertified)
+        status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, event_tol),
+                             kinds.tolerance(t_b, R_b, event_tol), moving)
+        return changed, hidden, uncertified, status
+
+
+def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous: int) -> ca.Function:
+    """See the module docstring."""
+    m = conditions.kinds.m
     z = ca.SX.sym("z", nz)
-    prev = ca.SX.sym("prev", 2 + 2 * m)
-    t_a, tol = prev[0], prev[1]
-    g_a, r_a = prev[2:2 + m], prev[2 + m:]
-    cur = rates(z)
-    g_b, r_b = cur[:m], cur[m:]
-    h = z[0] - t_a
-    edge = kinds.edge(tol)
-    d_a, d_b = g_a - edge, g_b - edge
-    reach = 2.0 * h * ca.fmax(ca.fabs(r_a), ca.fabs(r_b)) + tol
-    # Near its boundary, unless it moves away from it at both ends of the step.
-    receding = ca.logic_and(d_a * r_a > 0, d_b * r_b > 0)
-    near = ca.logic_and(ca.fmin(ca.fabs(d_a), ca.fabs(d_b)) <= reach, ca.logic_not(receding))
-    hidden = _hidden(h, d_a, r_a, d_b, r_b) < 1.0
-    moving = ca.logic_or(ca.logic_or(kinds.changed(g_a, g_b, tol), near), hidden)
-    true_a, true_b = kinds.truth(g_a, tol), kinds.truth(g_b, tol)
-    may_true = ca.logic_or(ca.logic_or(true_a, true_b), moving)
-    may_false = ca.logic_or(ca.logic_or(ca.logic_not(true_a), ca.logic_not(true_b)), moving)
-    may_true = [may_true[k] for k in range(m)]
-    may_false = [may_false[k] for k in range(m)]
-    status = ca.SX(0.0)
-    for guard in guards:
-        status = ca.logic_or(status, _possible(guard, index, may_true, may_false)[0])
-    if invariant is not None:
-        status = ca.logic_or(status, _possible(invariant, index, may_true, may_false)[1])
+    prev = ca.SX.sym("prev", 2 + 4 * m)
+    t_a, event_tol, R_a = prev[0], prev[1], prev[2:]
+    cur = state(z)
+    status = conditions.interval(t_a, R_a, z[0], cur, event_tol)[3]
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
     return ca.Function("step_check", [z, prev], [cur, ca.vertcat(status, total)])
 
 
-def step_scan(rates: ca.Function, kinds: Sequence[str], nz: int, points: int) -> ca.Function:
-    kinds_ = _Kinds(kinds)
-    m = len(kinds)
+def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:
+    """See the module docstring."""
     Z = ca.SX.sym("Z", nz, points)
-    tol = ca.SX.sym("tol")
-    columns = [rates(Z[:, k]) for k in range(points)]
-    edge = kinds_.edge(tol)
-    changed, hidden = [], []
+    event_tol = ca.SX.sym("event_tol")
+    columns = [state(Z[:, k]) for k in range(points)]
+    changed, hidden, uncertified, status = [], [], [], []
     for k in range(points - 1):
-        a, b = columns[k], columns[k + 1]
-        h = Z[0, k + 1] - Z[0, k]
-        changed.append(kinds_.changed(a[:m], b[:m], tol))
-        hidden.append(_hidden(h, a[:m] - edge, a[m:], b[:m] - edge, b[m:]))
-    # Per interval: does anything need a closer look (a truth change or a hidden crossing)?
-    flags = ca.horzcat(*[ca.logic_or(ca.mmax(c), ca.mmin(h) < 1.0) for c, h in zip(changed, hidden)])
-    return ca.Function("step_scan", [Z, tol],
+        parts = conditions.interval(Z[0, k], columns[k], Z[0, k + 1], columns[k + 1], event_tol)
+        for out, part in zip((changed, hidden, uncertified, status), parts):
+            out.append(part)
+    return ca.Function("step_scan", [Z, event_tol],
                        [ca.cse(ca.horzcat(*columns)), ca.cse(ca.horzcat(*changed)), ca.cse(ca.horzcat(*hidden)),
-                        ca.cse(flags)])
+                        ca.cse(ca.horzcat(*uncertified)), ca.cse(ca.horzcat(*status))])

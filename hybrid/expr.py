@@ -86,6 +86,9 @@ class Relation:
     kind: str
     text: str
     sx: ca.SX  # the comparison as written, for numeric use (strictness kept)
+    # |a| + |b| for the comparison of a with b: the magnitude against which g's rounding
+    # error, and so the relation's tolerance, is measured (docs/semantics.md).
+    scale: ca.SX | None = None
 
     def to_sx(self) -> ca.SX:
         return self.sx
@@ -175,14 +178,17 @@ class RelationKinds:
         # le: g <= tol and lt: g < -tol, as one comparison against per-relation bounds.
         self.upper = np.where(self.le, np.nextafter(tol, np.inf), -tol)
 
-    def truth(self, g: np.ndarray) -> np.ndarray:
-        """Truth of each relation (last axis of g)."""
-        if not self.has_eq:
-            return g < self.upper
-        out = np.empty(np.shape(g), dtype=bool)
-        out[..., self.ordered] = g[..., self.ordered] < self.upper[self.ordered]
-        out[..., self.eq] = np.abs(g[..., self.eq]) <= self.tol
-        out[..., self.ne] = np.abs(g[..., self.ne]) > self.tol
+    def truth(self, g: np.ndarray, tol: np.ndarray | float | None = None) -> np.ndarray:
+        """Truth of each relation (last axis of g), with the tolerance given at construction
+        or ``tol`` (one per relation, as the simulator computes it at each point)."""
+        if tol is None:
+            if not self.has_eq:
+                return g < self.upper
+            tol = self.tol
+        out = np.where(self.le, g <= tol, g < -tol)
+        if self.has_eq:
+            size = np.abs(g)
+            out = np.where(self.eq, size <= tol, np.where(self.ne, size > tol, out))
         return out
 
 
@@ -332,18 +338,19 @@ class _Parser:
         for op, right_node in zip(node.ops, node.comparators):
             right = self.numeric(right_node, "a number on each side of a comparison")
             text = ast.get_source_segment(self.text, node) or self.text
+            magnitude = ca.fabs(left) + ca.fabs(right)
             if isinstance(op, ast.Lt):
-                parts.append(Relation(left - right, "lt", text, left < right))
+                parts.append(Relation(left - right, "lt", text, left < right, magnitude))
             elif isinstance(op, ast.LtE):
-                parts.append(Relation(left - right, "le", text, left <= right))
+                parts.append(Relation(left - right, "le", text, left <= right, magnitude))
             elif isinstance(op, ast.Gt):
-                parts.append(Relation(right - left, "lt", text, left > right))
+                parts.append(Relation(right - left, "lt", text, left > right, magnitude))
             elif isinstance(op, ast.GtE):
-                parts.append(Relation(right - left, "le", text, left >= right))
+                parts.append(Relation(right - left, "le", text, left >= right, magnitude))
             elif isinstance(op, ast.Eq):
-                parts.append(Relation(left - right, "eq", text, left == right))
+                parts.append(Relation(left - right, "eq", text, left == right, magnitude))
             elif isinstance(op, ast.NotEq):
-                parts.append(Relation(left - right, "ne", text, left != right))
+                parts.append(Relation(left - right, "ne", text, left != right, magnitude))
             else:
                 raise self.fail(node, f"comparison '{type(op).__name__}' is not allowed")
             left = right

@@ -98,6 +98,77 @@ def _expressions(mapping: Mapping | None, where: str) -> FrozenMap:
 
 
 @dataclass(frozen=True)
+class Event:
+    """A record-only event: the crossings of ``expr`` through zero are recorded in
+    ``traj.events`` (time, state, direction) without a jump.
+
+    ``direction`` +1 records crossings from negative to positive (in the order of
+    integration, as ``solve_ivp``'s ``event.direction``), -1 the opposite, 0 both.
+    ``terminal=True`` stops the run at the first recorded crossing, ``terminal=n``
+    after n of them (termination ``"event"``).  ``name`` defaults to the expression.
+    Given to a mode (``Mode(..., events=[...])``) or to the automaton (every mode).
+
+    >>> Event("x - 1", direction=-1, terminal=2).name
+    'x - 1'
+    """
+
+    expr: Any
+    direction: int = 0
+    terminal: bool | int = False
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        text = to_text(self.expr, f"event {self.name or self.expr!r}")
+        object.__setattr__(self, "expr", text)
+        where = f"event '{self.name or text}'"
+        if self.direction not in (-1, 0, 1) or isinstance(self.direction, bool):
+            raise ModelError(f"{where}: direction must be -1, 0 or +1, got {self.direction!r}")
+        object.__setattr__(self, "direction", int(self.direction))
+        terminal = self.terminal
+        if isinstance(terminal, bool):
+            terminal = 1 if terminal else 0
+        if not isinstance(terminal, int) or terminal < 0:
+            raise ModelError(f"{where}: terminal must be True, False or a count >= 1, got {self.terminal!r}")
+        object.__setattr__(self, "terminal", terminal)
+        name = text if self.name is None else self.name
+        if not isinstance(name, str) or not name:
+            raise ModelError(f"{where}: name must be a non-empty string")
+        object.__setattr__(self, "name", name)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"expr": self.expr}
+        if self.direction:
+            out["direction"] = self.direction
+        if self.terminal:
+            out["terminal"] = self.terminal
+        if self.name != self.expr:
+            out["name"] = self.name
+        return out
+
+
+def _events(events: Any, where: str) -> tuple[Event, ...]:
+    if events is None:
+        return ()
+    if isinstance(events, (str, Mapping)) or not isinstance(events, Sequence):
+        raise ModelError(f"{where}, events: expected a list of hybrid.Event (or tables with 'expr')")
+    out = []
+    for k, ev in enumerate(events):
+        if isinstance(ev, Mapping):
+            extra = set(ev) - {"expr", "direction", "terminal", "name"}
+            if extra or "expr" not in ev:
+                raise ModelError(f"{where}, events[{k}]: " + (f"unknown key(s) {', '.join(sorted(extra))}"
+                                                              if extra else "missing 'expr'"))
+            try:
+                ev = Event(ev["expr"], ev.get("direction", 0), ev.get("terminal", False), ev.get("name"))
+            except ModelError as exc:
+                raise ModelError(f"{where}, events[{k}]: {exc}") from None
+        if not isinstance(ev, Event):
+            raise ModelError(f"{where}, events[{k}]: expected a hybrid.Event, got {type(ev).__name__}")
+        out.append(ev)
+    return tuple(out)
+
+
+@dataclass(frozen=True)
 class Mode:
     """A discrete location: its flow, invariant and named outputs.
 
@@ -116,11 +187,13 @@ class Mode:
     invariant: Any = None
     outputs: Mapping[str, Any] | None = None
     terminal: bool = False
+    events: Sequence[Event] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ModelError(f"mode name must be a non-empty string, got {self.name!r}")
         where = f"mode '{self.name}'"
+        object.__setattr__(self, "events", _events(self.events, where))
         object.__setattr__(self, "flow", _expressions(self.flow, f"{where}, flow"))
         if self.invariant is not None:
             object.__setattr__(self, "invariant", to_text(self.invariant, f"{where}, invariant"))
@@ -139,6 +212,8 @@ class Mode:
             out["outputs"] = {k: _plain(v) for k, v in self.outputs.items()}
         if self.terminal:
             out["terminal"] = True
+        if self.events:
+            out["events"] = [ev.to_dict() for ev in self.events]
         return out
 
 
@@ -257,6 +332,7 @@ class Automaton:
     initial: Mapping[str, Any]
     discrete: Sequence[str] = ()
     description: str = ""
+    events: Sequence[Event] = ()
     _cache: dict = field(default_factory=dict, compare=False, repr=False, hash=False)
 
     def __post_init__(self) -> None:
@@ -281,6 +357,7 @@ class Automaton:
         object.__setattr__(self, "transitions", transitions)
         object.__setattr__(self, "initial", self._check_initial(self.initial))
         object.__setattr__(self, "description", str(self.description or ""))
+        object.__setattr__(self, "events", _events(self.events, "automaton"))
         self._check_names()
         # Parsing every expression is the validation of names, types and indices.  Automata
         # that differ only in parameter values (with_params, a campaign's scenarios) share it.
@@ -363,7 +440,7 @@ class Automaton:
         """Everything but the parameter values (their names and shapes stay): two
         automata with the same key compile to the same functions."""
         shapes = tuple((k, len(v) if isinstance(v, tuple) else None) for k, v in self.params.items())
-        return (self.states, self.discrete, shapes, self.modes, self.transitions)
+        return (self.states, self.discrete, shapes, self.modes, self.transitions, self.events)
 
     # --------------------------------------------------------------- access
     @property
@@ -410,6 +487,8 @@ class Automaton:
         out["initial"] = {"mode": self.initial["mode"], "state": dict(self.initial["state"])}
         out["modes"] = [m.to_dict() for m in self.modes]
         out["transitions"] = [t.to_dict() for t in self.transitions]
+        if self.events:
+            out["events"] = [ev.to_dict() for ev in self.events]
         return out
 
     def graph(self) -> nx.MultiDiGraph:
@@ -463,7 +542,7 @@ def from_dict(data: Mapping[str, Any], where: str = "model") -> Automaton:
     """Build an automaton from plain data (the inverse of ``Automaton.to_dict``)."""
     if not isinstance(data, Mapping):
         raise ModelError(f"{where}: expected a table/object at the top level")
-    known = {"name", "description", "states", "discrete", "params", "initial", "modes", "transitions"}
+    known = {"name", "description", "states", "discrete", "params", "initial", "modes", "transitions", "events"}
     unknown = set(data) - known
     if unknown:
         raise ModelError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
@@ -474,11 +553,12 @@ def from_dict(data: Mapping[str, Any], where: str = "model") -> Automaton:
     for k, m in enumerate(data.get("modes") or []):
         if not isinstance(m, Mapping):
             raise ModelError(f"{where}: modes[{k}]: expected a table")
-        extra = set(m) - {"name", "flow", "invariant", "outputs", "terminal"}
+        extra = set(m) - {"name", "flow", "invariant", "outputs", "terminal", "events"}
         if extra or "name" not in m:
             raise ModelError(f"{where}: modes[{k}]: " + (f"unknown key(s) {', '.join(sorted(extra))}" if extra else "missing 'name'"))
         try:
-            modes.append(Mode(m["name"], m.get("flow") or {}, m.get("invariant"), m.get("outputs"), m.get("terminal", False)))
+            modes.append(Mode(m["name"], m.get("flow") or {}, m.get("invariant"), m.get("outputs"), m.get("terminal", False),
+                              m.get("events") or ()))
         except ModelError as exc:
             raise ModelError(f"{where}: modes[{k}]: {exc}") from None
     transitions = []
@@ -498,6 +578,7 @@ def from_dict(data: Mapping[str, Any], where: str = "model") -> Automaton:
     try:
         return Automaton(name=data["name"], states=data["states"], params=data.get("params") or {},
                          modes=modes, transitions=transitions, initial=data["initial"],
-                         discrete=data.get("discrete") or (), description=data.get("description", ""))
+                         discrete=data.get("discrete") or (), description=data.get("description", ""),
+                         events=data.get("events") or ())
     except ModelError as exc:
         raise ModelError(f"{where}: {exc}") from None

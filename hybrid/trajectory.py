@@ -24,6 +24,20 @@ class Jump:
     post: dict[str, float]
 
 
+@dataclass(frozen=True)
+class EventRecord:
+    """One recorded crossing of a record-only event (hybrid.Event): at time ``t``,
+    jump count ``j``, in ``mode``; ``direction`` +1 (negative to positive, in the
+    order of integration) or -1; ``state`` at the crossing."""
+
+    t: float
+    j: int
+    mode: str
+    name: str
+    direction: int
+    state: dict[str, float]
+
+
 @dataclass
 class Segment:
     """One interval of flow: [t_start, t_end] at jump count j in one mode."""
@@ -52,13 +66,14 @@ class HybridTrajectory:
 
     def __init__(self, *, t, j, mode, x, state_names, jumps, termination, message,
                  zeno_time=None, segments=None, outputs_fn=None, outputs=None, automaton_name="",
-                 stats=None) -> None:
+                 stats=None, events=None) -> None:
         self.t = np.asarray(t, dtype=float)
         self.j = np.asarray(j, dtype=int)
         self.mode = np.asarray(mode, dtype=str)
         self.x = np.asarray(x, dtype=float).reshape(len(self.t), len(state_names))
         self.state_names = tuple(state_names)
         self.jumps: list[Jump] = list(jumps)
+        self.events: list[EventRecord] = list(events or [])
         self.termination = termination
         self.message = message
         self.zeno_time = zeno_time
@@ -82,7 +97,7 @@ class HybridTrajectory:
 
     @property
     def status(self) -> int:
-        return 0 if self.termination in ("t_final", "terminal") else 1
+        return 0 if self.termination in ("t_final", "terminal", "event") else 1
 
     @property
     def success(self) -> bool:
@@ -173,7 +188,8 @@ class HybridTrajectory:
         """Write an ``.npz`` file (arrays plus JSON metadata; no pickle)."""
         meta = {"state_names": list(self.state_names), "jumps": [asdict(jp) for jp in self.jumps],
                 "termination": self.termination, "message": self.message, "zeno_time": self.zeno_time,
-                "automaton": self.automaton_name, "stats": self.stats}
+                "automaton": self.automaton_name, "stats": self.stats,
+                "events": [asdict(ev) for ev in self.events]}
         arrays = {"t": self.t, "j": self.j, "mode": self.mode, "x": self.x}
         for name in outputs or []:
             arrays[f"output:{name}"] = self.output(name)
@@ -187,14 +203,15 @@ class HybridTrajectory:
             return cls(t=data["t"], j=data["j"], mode=data["mode"], x=data["x"], state_names=meta["state_names"],
                        jumps=[Jump(**jp) for jp in meta["jumps"]], termination=meta["termination"],
                        message=meta["message"], zeno_time=meta["zeno_time"], outputs=outputs,
-                       automaton_name=meta.get("automaton", ""), stats=meta.get("stats"))
+                       automaton_name=meta.get("automaton", ""), stats=meta.get("stats"),
+                       events=[EventRecord(**ev) for ev in meta.get("events", [])])
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for JSON: samples, jumps and termination."""
         return {"automaton": self.automaton_name, "termination": self.termination, "message": self.message,
                 "zeno_time": self.zeno_time, "stats": dict(self.stats), "states": list(self.state_names),
                 "t": self.t.tolist(), "j": self.j.tolist(), "mode": self.mode.tolist(), "x": self.x.tolist(),
-                "jumps": [asdict(jp) for jp in self.jumps]}
+                "jumps": [asdict(jp) for jp in self.jumps], "events": [asdict(ev) for ev in self.events]}
 
     # -------------------------------------------------------------- views
     def plot(self, states: list[str] | None = None, ax=None):

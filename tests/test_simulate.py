@@ -225,12 +225,14 @@ def test_nan_in_flow_guard_and_reset_raise_with_context():
     err = info.value
     assert err.mode == "m" and err.t is not None and set(err.state) == {"x"}
     assert len(err.trajectory.t) >= 1 and err.trajectory.t[-1] <= 1.0
-    bad_reset = one_mode({"x": "-1"}, {"x": 1.0}, ("x <= 0", {"x": "1/x"}, 0, "divide"))
+    # log of a negative number: NaN whichever side of x = 0 the crossing is located on.
+    bad_reset = one_mode({"x": "-1"}, {"x": 1.0}, ("x <= 0", {"x": "log(x - 1)"}, 0, "divide"))
     with pytest.raises(SimulationError, match="reset of transition 'divide' is not finite") as info:
         hybrid.simulate(bad_reset, 5.0)
     assert info.value.t == pytest.approx(1.0, abs=1e-9)
     bad_guard = one_mode({"x": "-1"}, {"x": 1.0}, ("log(x) <= -50",))
-    with pytest.raises(SimulationError, match="guard or invariant of mode 'm' is not finite"):
+    with pytest.raises(SimulationError, match=r"the guard of transition 'm -> m' is not finite \(relation "
+                                              r"'log\(x\) <= -50', in mode 'm'\)"):
         hybrid.simulate(bad_guard, 5.0)
 
 
@@ -239,7 +241,7 @@ def test_finite_time_blow_up_ends_with_an_error_not_a_hang(method):
     # x' = x**2 from x = 1 escapes at t = 1; the guard (on y only) stays finite all along, and
     # scipy's LSODA stepper, left to itself, keeps reporting steps that do not advance.
     blow_up = one_mode({"x": "x*x", "y": "1"}, {"x": 1.0, "y": 0.0}, ("y >= 5", {"y": "0"}))
-    with pytest.raises(SimulationError, match="solver failed|makes no progress") as info:
+    with pytest.raises(SimulationError, match="solver failed|makes no progress|solver crawls") as info:
         hybrid.simulate(blow_up, 3.0, method=method)
     assert info.value.t == pytest.approx(1.0, abs=1e-5) and info.value.state["x"] > 1e6
     assert len(info.value.trajectory.t) < 100_000
@@ -337,7 +339,13 @@ def test_bad_options_are_model_errors():
     with pytest.raises(ModelError, match="unknown method"):
         hybrid.simulate(exp_decay(), 1.0, method="Euler")
     with pytest.raises(ModelError, match="t_span"):
-        hybrid.simulate(exp_decay(), (2.0, 1.0))
+        hybrid.simulate(exp_decay(), (0.0, math.inf))
+    with pytest.raises(ModelError, match="t_span"):
+        hybrid.simulate(exp_decay(), (0.0, 1.0, 2.0))
+    for bad in ({"rtol": -1.0}, {"atol": math.nan}, {"event_tol": -1e-9}, {"max_step": 0.0},
+                {"first_step": 0.0}, {"first_step": math.inf}):
+        with pytest.raises(ModelError, match=next(iter(bad))):
+            hybrid.simulate(exp_decay(), 1.0, **bad)
     with pytest.raises(ModelError, match="unknown state"):
         hybrid.simulate(exp_decay(), 1.0, x0={"y": 1.0})
     with pytest.raises(ModelError, match="ties"):

@@ -1,0 +1,223 @@
+"""Inside a solver step: the scan for crossings, its refinement, and locating
+(docs/semantics.md, "Finding crossings inside a solver step" and "Located
+crossings").
+
+A step that ``step_check`` flags is scanned at ``event_samples`` interior
+points of its dense output (one compiled call, hybrid.crossing).  Then, in
+time order, each sub-interval is
+
+* refined (scanned again at as many points inside it) while some relation is
+  *uncertified* on it and it is longer than the resolution limit
+  (:func:`resolution`), so that the scan never relies on the step being short;
+* located when some relation changes truth on it or has a hidden pair of
+  crossings: the crossings are found with ``brentq`` on the dense output and
+  the state is taken on their far side (:func:`far_side`);
+* otherwise passed, releasing the held-back transition when its guard is
+  seen false.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy import optimize
+
+from .runtime import EPS, ModeRuntime, finite
+
+TINY = 5e-324
+
+
+def resolution(t_a: float, t_b: float, step: float) -> float:
+    """The shortest sub-interval worth refining: a millionth of the solver step, and
+    never below 64 ulps of t (where the dense output itself is rounding)."""
+    return max(1e-6 * step, 64.0 * EPS * max(abs(t_a), abs(t_b)))
+
+
+def far_side(f: Callable[[float], float], root: float, t_end: float, side: float) -> float:
+    """The first time from ``root`` towards ``t_end`` at which ``f`` has the sign ``side``
+    of the bracket's far end (or is zero), in steps of a few ulps doubling: brentq
+    returns a point within its tolerance of the crossing, on either side; the guard
+    and the reset must see the state after it (also past a jump of f, such as an argmin)."""
+    value = f(root)
+    if value == 0.0 or np.sign(value) == side:
+        return root
+    step = max(np.spacing(abs(root)), TINY)
+    while (root < t_end) if t_end > root else False:
+        candidate = min(root + step, t_end)
+        value = f(candidate)
+        if value == 0.0 or np.sign(value) == side:
+            return candidate
+        step *= 2.0
+    return t_end
+
+
+class Scanner:
+    """Scans a flagged step for the run ``run`` (which supplies the state buffer,
+    relation evaluation, failures and event recording)."""
+
+    def __init__(self, run) -> None:
+        self.run = run
+
+    def step(self, rt: ModeRuntime, dense, y_of, t_a: float, R_a: np.ndarray, y_a: np.ndarray, t_b: float,
+             R_b: np.ndarray, y_b: np.ndarray, discrete: np.ndarray, disarmed: int | None):
+        """Returns (t, y, disarmed, stop, enabled) of what fires first in the step, or
+        (None, None, disarmed, None, None) when nothing does."""
+        limit = resolution(t_a, t_b, t_b - t_a)
+        found, disarmed = self.interval(rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit)
+        if found is not None:
+            return found
+        return None, None, disarmed, None, None
+
+    def interval(self, rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit):
+        run, nc = self.run, self.run.nc
+        Z = rt.Z  # its discrete and parameter columns are set when the flow starts
+        ts = t_a + (t_b - t_a) * rt.fractions
+        ts[-1] = t_b
+        Z[:, 0] = ts
+        Z[0, 1:1 + nc] = y_a
+        Z[-1, 1:1 + nc] = y_b
+        if rt.samples:
+            Z[1:-1, 1:1 + nc] = np.asarray(dense(ts[1:-1])).reshape(-1, rt.samples)[:nc].T
+        rt.scan()
+        # Copies: a refinement below scans again into the same buffers.
+        R, changed, hidden, uncertified, status = (view.copy() for view in rt.scan_views)
+        Y = Z[:, 1:1 + nc].copy()
+        if not finite(R):
+            k = int(np.nonzero(~np.isfinite(R).all(axis=1))[0][0])
+            run.not_finite_relations(rt, ts[k], Y[k], R[k], discrete)
+        for k in range(len(ts) - 1):
+            if status[k, 0]:
+                left_t, right_t = ts[k], ts[k + 1]
+                if uncertified[k].any() and right_t - left_t > limit:
+                    found, disarmed = self.interval(rt, dense, y_of, left_t, Y[k], right_t, Y[k + 1], discrete,
+                                                    disarmed, limit)
+                    if found is not None:
+                        return found, disarmed
+                    continue
+                found = self.examine(rt, y_of, left_t, right_t, Y[k], Y[k + 1], R[k], R[k + 1], changed[k] != 0,
+                                     hidden[k], discrete, disarmed)
+                if found is not None:
+                    return found, disarmed
+            truth = rt.truth(ts[k + 1], R[k + 1])
+            disarmed = rt.still_held(disarmed, truth)
+            run.track_events(rt, R[k + 1])
+        return None, disarmed
+
+    def examine(self, rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, hidden, discrete,
+                disarmed):
+        """A sub-interval with a truth change or a hidden crossing: probe, then locate."""
+        if not flips.any():
+            s_star = hidden.min()
+            if s_star >= 1.0:
+                return None
+            t_star = left_t + s_star * (right_t - left_t)
+            y_star = y_of(t_star)[:self.run.nc]
+            R_star = self.run.state_at(rt, t_star, y_star)
+            flips = rt.changes(R_left, R_star, rt.truth(left_t, R_left), rt.truth(t_star, R_star)) & (hidden < 1.0)
+            if not flips.any():
+                return None
+            right_t, y_right, R_right = t_star, y_star, R_star
+        if (flips.sum() == 1 and rt.ordered[flips].all() and not rt.is_event[flips].any()
+                and rt.quiet(rt.truth(right_t, R_right), disarmed)):
+            # One inequality flipped and nothing holds after it: nothing could fire in
+            # between, so there is no need to locate the flip.
+            return None
+        return self.locate(rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed)
+
+    def locate(self, rt: ModeRuntime, y_of, t_a: float, t_b: float, y_a: np.ndarray, y_b: np.ndarray,
+               R_a: np.ndarray, R_b: np.ndarray, changed: np.ndarray, discrete: np.ndarray, disarmed: int | None):
+        """Find, in time order, the crossings of the changed relations in [t_a, t_b];
+        record the events among them, and return the first at which a guard is
+        enabled, the invariant is left, or a terminal event stops the run (None if
+        nothing does)."""
+        run, nc, m = self.run, self.run.nc, rt.m
+        # Every point evaluated, by time: brentq's root is one of its own evaluations and is
+        # then needed again (state and relations at the crossing), and the bracket's ends are
+        # known already, so that brentq sees exactly the end values the bracket was chosen on.
+        points: dict[float, tuple[np.ndarray, np.ndarray]] = {t_a: (y_a, R_a), t_b: (y_b, R_b)}
+
+        def point(time: float) -> tuple[np.ndarray, np.ndarray]:
+            hit = points.get(time)
+            if hit is None:
+                y = y_of(time)[:nc]
+                hit = points[time] = (y, run.state_at(rt, time, y))
+            return hit
+
+        crossings: list[tuple[float, int, float]] = []
+        found: dict[int, float] = {}
+        g_a, g_b = R_a[:m], R_b[:m]
+        signs = run.event_signs(rt)
+        xtol = max(2.0 * EPS * max(abs(t_a), abs(t_b)), TINY)
+        for k in np.nonzero(changed)[0]:
+            k = int(k)
+            side_b = np.sign(g_b[k])
+            if rt.is_event[k]:
+                before = signs[k] if signs is not None else 0.0
+                # An event is a change of the last non-zero sign (0: not known yet, at the
+                # start of the run or after a jump, when any sign counts).
+                if side_b == 0.0 or side_b == before:
+                    continue
+            partner = rt.negated.get(k)
+            if partner in found and rt.ordered[k]:
+                crossings.append((found[partner], k, side_b))
+                continue
+            if np.sign(g_a[k]) == side_b:
+                # The truth flipped inside the tolerance band without g changing sign: the
+                # bracket's end is the first point known to have the new truth, on the
+                # boundary to rounding.
+                crossings.append((t_b, k, side_b))
+                continue
+            if g_a[k] == 0.0:
+                crossings.append((t_a, k, side_b))
+                continue
+            if side_b == 0.0:
+                crossings.append((t_b, k, side_b))
+                continue
+
+            def f(time: float, k=k) -> float:
+                return point(time)[1][k]
+
+            root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=4 * EPS)
+            root = far_side(f, root, t_b, side_b)
+            crossings.append((root, k, side_b))
+            found[k] = root
+        crossings.sort()
+        handled = 0
+        while handled < len(crossings):
+            # Crossings a few rounding errors apart are one event (e.g. a distance crossing a
+            # threshold and the argmin that depends on it): decide at the latest of them, on the
+            # far side of all, so that the reset and the next mode see the state after the event.
+            first = crossings[handled][0]
+            window = 64 * EPS * max(abs(first), TINY)
+            members = [c for c in crossings[handled:] if c[0] - first <= window]
+            t_c = max(c[0] for c in members)
+            handled += len(members)
+            y_c, R_c = point(t_c)
+            if not finite(R_c):
+                run.not_finite_relations(rt, t_c, y_c, R_c, discrete)
+            stop = False
+            for _, k, side in members:
+                if rt.is_event[k]:
+                    stop |= run.record_event(rt, k, t_c, y_c, side)
+            truth = rt.truth(t_c, R_c)
+            # Just after the crossing: a crossing inequality has the truth of the bracket's end.
+            after = truth.copy()
+            truth_b = rt.truth(t_b, R_b)
+            for _, k, _ in members:
+                if rt.ordered[k]:
+                    after[k] = truth_b[k]
+            values = rt.evaluate(after).copy()
+            if disarmed is not None and not (values[rt.position[disarmed]] and rt.guard_holds(disarmed, truth)):
+                disarmed = None
+            enabled = rt.enabled(values, disarmed)
+            if enabled:
+                return t_c, y_c, disarmed, "jump", enabled
+            if not values[-1]:
+                # Flow cannot go on: the transition just taken is no longer kept back.
+                enabled = [rt.transitions[rt.position[disarmed]]] if (
+                    disarmed is not None and values[rt.position[disarmed]]) else []
+                return t_c, y_c, None, ("jump" if enabled else "blocked"), enabled or None
+            if stop:
+                return t_c, y_c, disarmed, "event", None
+        return None

@@ -1,0 +1,137 @@
+"""A mode's compiled functions bound to the run's buffers, and the rules that
+decide on them: the tolerant truth of relations, urgency and priorities, and
+holding back the transition just taken (docs/semantics.md, "Guards,
+invariants and urgency", "Relations, zero crossings and the tolerance",
+"After a jump")."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .compile import Evaluator, ModeInfo, TransitionInfo
+from .expr import RelationKinds
+from .trajectory import Jump, Segment
+
+EPS = float(np.finfo(float).eps)
+
+
+def finite(values: np.ndarray) -> bool:
+    # The sum is finite when every term is (inf - inf is nan): one reduction on the hot
+    # path; only an overflowing sum of finite terms needs the elementwise test.
+    return bool(np.isfinite(values.sum())) or bool(np.isfinite(values).all())
+
+
+class ModeRuntime:
+    """One mode's compiled functions on the shared input buffer ``z``.
+
+    The relation state ``R = [g; dg/dt; d2g/dt2; scale]`` (hybrid.crossing) is what
+    every decision reads; ``truth(t, R)`` is the tolerant truth of each relation.
+    """
+
+    def __init__(self, info: ModeInfo, comp, z: np.ndarray, event_tol: float, samples: int) -> None:
+        self.info = info
+        self.name = info.name
+        self.comp = comp
+        self.flow = Evaluator(comp.flow[info.name], z)
+        self.state = Evaluator(comp.relation_state[info.name], z)
+        self.m = m = len(info.relations)
+        self.event_tol = event_tol
+        self.samples = samples
+        if m:
+            # prev = [t_a, event_tol, R_a]: the step start, kept from the step before.
+            self.prev = np.zeros(2 + 4 * m)
+            self.prev[1] = event_tol
+            self.check = Evaluator(comp.step_check[info.name], z, self.prev)
+            self.points = samples + 2
+            self.fractions = np.linspace(0.0, 1.0, self.points)
+            self.Z = np.zeros((self.points, len(z)))
+            self.tol_in = np.array([event_tol])
+            self.scan = Evaluator(comp.step_scan(info.name, self.points), self.Z, self.tol_in)
+            rows = (self.points,) + (self.points - 1,) * 4
+            self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, rows))
+        self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
+        self.jacobian: Evaluator | None = None
+        self.kinds = RelationKinds([r.kind for r in info.relations], event_tol)
+        self.ordered, self.ne, self.has_eq = self.kinds.ordered, self.kinds.ne, self.kinds.has_eq
+        self.transitions = info.transitions
+        self.position = {tr.number: k for k, tr in enumerate(info.transitions)}
+        self.truth_in = np.zeros(m)
+        self.conditions = Evaluator(comp.conditions[info.name], self.truth_in)
+        self.negated = comp.negated[info.name]
+        self.events = list(info.event_relations)
+        self.is_event = np.zeros(m, dtype=bool)
+        self.is_event[self.events] = True
+
+    # ------------------------------------------------------------ truth
+    def tolerance(self, t: float, R: np.ndarray) -> np.ndarray:
+        """Per relation: event_tol * (scale + |dg/dt| |t|), the rounding level of g and of
+        g over a few ulps of t."""
+        m = self.m
+        return self.event_tol * (R[3 * m:4 * m] + np.abs(R[m:2 * m]) * abs(t))
+
+    def truth(self, t: float, R: np.ndarray) -> np.ndarray:
+        return self.kinds.truth(R[:self.m], self.tolerance(t, R))
+
+    def changes(self, R_a: np.ndarray, R_b: np.ndarray, truth_a: np.ndarray, truth_b: np.ndarray) -> np.ndarray:
+        """Relations whose truth flips between two points (or, for eq/ne, whose sign does)."""
+        changed = truth_a != truth_b
+        if self.has_eq:
+            m = self.m
+            changed |= (np.sign(R_a[:m]) != np.sign(R_b[:m])) & ~self.ordered
+        return changed
+
+    # ------------------------------------------------------------ rules
+    def evaluate(self, truth: np.ndarray) -> np.ndarray:
+        """[guard of each outgoing transition..., invariant] as booleans."""
+        self.truth_in[:] = truth
+        return self.conditions() != 0
+
+    def enabled(self, values: np.ndarray, disarmed: int | None) -> list[TransitionInfo]:
+        """The transitions whose guards hold in ``values`` (from evaluate), the held-back one excepted."""
+        return [self.transitions[k] for k in np.flatnonzero(values[:-1]) if self.transitions[k].number != disarmed]
+
+    def guard_holds(self, number: int, truth: np.ndarray) -> bool:
+        return bool(self.evaluate(truth)[self.position[number]])
+
+    def still_held(self, disarmed: int | None, truth: np.ndarray) -> int | None:
+        """The held-back transition, released (None) once its guard is seen false."""
+        return disarmed if disarmed is not None and self.guard_holds(disarmed, truth) else None
+
+    def quiet(self, truth: np.ndarray, disarmed: int | None) -> bool:
+        """The invariant holds and no armed guard does."""
+        values = self.evaluate(truth)
+        return bool(values[-1]) and not self.enabled(values, disarmed)
+
+
+def choose(enabled: list[TransitionInfo], ties: str) -> tuple[TransitionInfo, list[TransitionInfo]]:
+    """Urgency and priorities: the enabled transition of largest priority, and all
+    that share it (more than one is a tie, an error unless ``ties="declaration"``,
+    which takes the first declared)."""
+    top = max(tr.priority for tr in enabled)
+    best = [tr for tr in enabled if tr.priority == top]
+    return best[0], best
+
+
+class Recorder:
+    """The samples, jumps, flow segments and event crossings of a run, as they happen."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.t: list[float] = []
+        self.j: list[int] = []
+        self.mode: list[str] = []
+        self.x: list[np.ndarray] = []
+        self.jumps: list[Jump] = []
+        self.segments: list[Segment] = []
+        self.events: list = []
+        self.names = tuple(names)
+
+    def add(self, t: float, j: int, mode: str, x: np.ndarray) -> None:
+        self.t.append(float(t))
+        self.j.append(j)
+        self.mode.append(mode)
+        self.x.append(np.array(x, dtype=float))
+
+    def named(self, x: np.ndarray) -> dict[str, float]:
+        return dict(zip(self.names, map(float, x)))

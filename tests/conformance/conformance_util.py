@@ -1,0 +1,93 @@
+"""Shared pieces of the conformance suite (tests/conformance/).
+
+The suite re-states event scenarios of scipy's ``solve_ivp`` tests and of
+DifferentialEquations.jl's callback tests as hybrid automata, plus classic
+hybrid benchmarks with closed forms.  Every scenario runs on all six scipy
+steppers.
+
+Tolerances.  A located crossing time is compared with its closed form to
+``crossing_tol(rate, scale)``: a state error ``k·(rtol·scale + atol)`` moves
+the zero of a relation whose time derivative is ``rate`` by that amount over
+``|rate|``.  ``k = 100`` is the allowance for the global error of an adaptive
+stepper (rtol/atol bound the error of one step; over O(100) steps the global
+error of these steppers is typically 10-100 times that; measured on the
+scipy side with plain ``solve_ivp`` on the same problems, the worst case was
+BDF at ~15 rtol·scale/|rate|).  With rtol = 1e-10, atol = 1e-12 and unit
+scale and rate this gives 1e-8, the accuracy the suite asks of jump and event
+times.
+
+Where the crossing depends on ``t`` only (time guards, time events), no
+state error enters: the root is located on the dense output by brentq with
+``xtol = rtol = 4 eps`` (scipy's ``solve_event_equation``; docs/semantics.md,
+"to about 4 ulp in t"), so ``locate_tol(t)`` = 4 eps (1 + |t|) plus a little
+rounding is used.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import hybrid
+
+METHODS = ["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"]
+RTOL, ATOL = 1e-10, 1e-12
+EPS = float(np.finfo(float).eps)
+EVENT_TOL = 1e-9            # simulate(..., event_tol=1e-9), the relation tolerance (docs/semantics.md)
+
+
+def crossing_tol(rate: float, scale: float = 1.0, rtol: float = RTOL, atol: float = ATOL, k: float = 100.0) -> float:
+    """Tolerance on a crossing time: ``k (rtol*scale + atol) / |rate|`` (see the module docstring)."""
+    return k * (rtol * abs(scale) + atol) / abs(rate)
+
+
+def state_tol(scale: float, rtol: float = RTOL, atol: float = ATOL, k: float = 100.0) -> float:
+    """Tolerance on a state value of magnitude ``scale``: ``k (rtol*scale + atol)``."""
+    return k * (rtol * abs(scale) + atol)
+
+
+def locate_tol(t: float) -> float:
+    """brentq's xtol + rtol*|t| with xtol = rtol = 4 eps, doubled for rounding of the interpolant."""
+    return 8.0 * EPS * (1.0 + abs(t))
+
+
+def guard_tol(rate: float) -> float:
+    """A relation holds within ``event_tol`` of its boundary: a guard may fire up to event_tol/|rate| early."""
+    return EVENT_TOL / abs(rate) + locate_tol(1.0)
+
+
+def automaton(states, modes, transitions=(), initial_mode=None, x0=None, params=None, events=None,
+              discrete=(), name="conformance"):
+    """An Automaton with every required argument spelled out; ``events`` only passed when given."""
+    kwargs = {}
+    if events is not None:
+        kwargs["events"] = list(events)
+    if discrete:
+        kwargs["discrete"] = list(discrete)
+    return hybrid.Automaton(
+        name=name, states=list(states), params=dict(params or {}), modes=list(modes),
+        transitions=list(transitions),
+        initial={"mode": initial_mode or modes[0].name, "state": dict(x0 or {})}, **kwargs)
+
+
+def mode(name, flow, events=None, **kwargs):
+    """A Mode; ``events`` only passed when given (the keyword is part of the API being built)."""
+    if events is not None:
+        kwargs["events"] = list(events)
+    return hybrid.Mode(name, flow=dict(flow), **kwargs)
+
+
+def records(traj, name):
+    """The EventRecords of one event, in the order the run met them."""
+    return [r for r in traj.events if r.name == name]
+
+
+def times(items):
+    return np.array([item.t for item in items], dtype=float)
+
+
+def scipy_error(y, y_true, rtol, atol):
+    """scipy's compute_error (test_ivp.py): the RMS over components of (y - y_true)/(atol + rtol |y_true|)."""
+    e = (np.asarray(y) - np.asarray(y_true)) / (atol + rtol * np.abs(y_true))
+    return np.linalg.norm(e, axis=0) / math.sqrt(e.shape[0])
