@@ -28,13 +28,14 @@ Between two points a and b, h apart, a relation is tested three ways:
   uncertified is scanned at more points (hybrid.locate), where the bound
   shrinks like h^4, until it is certified or reaches the resolution limit.
 
-* ``step_check(z, prev) -> (cur, [status, total])``: ``cur`` is R at the
+* ``step_check(z, prev) -> (cur, [status, total, uncertain])``: ``cur`` is R at the
   step end ``z``, ``prev = [t_a, event_tol, R_a]`` at the step start;
   ``total`` the sum of ``cur`` and of the continuous states (finite exactly
   when all of them are, barring overflow).  ``status`` is 1 when some guard
   may hold, the invariant may fail, or an event may cross, given the three
   tests (three-valued evaluation of the conditions); 0 means the step needs
-  no closer look.
+  no closer look; ``uncertain`` is 1 when some relation is uncertified over
+  the whole step.
 * ``step_scan(Z, event_tol) -> (R, changed, hidden, uncertified, status)`` on
   P points (columns of Z): R at every point, and per interval and relation
   the three tests (``hidden`` as the position s in (0, 1) of the extremum, 2
@@ -87,10 +88,17 @@ class _Kinds:
         B = 3.0 * (e - d) - 2.0 * C - D
         A = 2.0 * (d - e) + C + D
         hidden, nearest = _extrema(A, B, C, d, e)
-        mismatch = ca.fmax(ca.fabs(h * h * c_a - 2.0 * B), ca.fabs(h * h * c_b - (6.0 * A + 2.0 * B)))
+        curve_a, curve_b = h * h * c_a, h * h * c_b
+        fit_a, fit_b = 2.0 * B, 6.0 * A + 2.0 * B
+        mismatch = ca.fmax(ca.fabs(curve_a - fit_a), ca.fabs(curve_b - fit_b))
         margin = mismatch / 16.0 + self.band * tol
         same_side = ca.sign(d) == ca.sign(e)
-        uncertified = ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest <= margin)
+        # Certified crossing-free: the cubic keeps away from the boundary by more than the
+        # quintic bound.  Resolved: the cubic's second derivatives are those of the relation
+        # to 10 %, so that its crossings (and hidden pairs) are the relation's.
+        free = ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest > margin)
+        resolved = mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b))
+        uncertified = ca.logic_not(ca.logic_or(free, resolved))
         return changed, hidden, uncertified
 
 
@@ -186,11 +194,11 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     prev = ca.SX.sym("prev", 2 + 4 * m)
     t_a, event_tol, R_a = prev[0], prev[1], prev[2:]
     cur = state(z)
-    status = conditions.interval(t_a, R_a, z[0], cur, event_tol)[3]
+    _, _, uncertified, status = conditions.interval(t_a, R_a, z[0], cur, event_tol)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
-    return ca.Function("step_check", [z, prev], [cur, ca.vertcat(status, total)])
+    return ca.Function("step_check", [z, prev], [cur, ca.vertcat(status, total, ca.mmax(uncertified))])
 
 
 def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:

@@ -7,8 +7,12 @@ points of its dense output (one compiled call, hybrid.crossing).  Then, in
 time order, each sub-interval is
 
 * refined (scanned again at as many points inside it) while some relation is
-  *uncertified* on it and it is longer than the resolution limit
-  (:func:`resolution`), so that the scan never relies on the step being short;
+  *uncertified* on it, or on the interval it was cut from, and it is longer
+  than the resolution limit (:func:`resolution`): a crossing is trusted to a
+  cubic only when two nested levels agree that the cubic is the relation's
+  (one level can be fooled by aliasing: a relation oscillating a whole number
+  of times between two points can match their values and derivatives), so
+  that the scan never relies on the step being short;
 * located when some relation changes truth on it or has a hidden pair of
   crossings: the crossings are found with ``brentq`` on the dense output and
   the state is taken on their far side (:func:`far_side`);
@@ -60,16 +64,17 @@ class Scanner:
         self.run = run
 
     def step(self, rt: ModeRuntime, dense, y_of, t_a: float, R_a: np.ndarray, y_a: np.ndarray, t_b: float,
-             R_b: np.ndarray, y_b: np.ndarray, discrete: np.ndarray, disarmed: int | None):
+             R_b: np.ndarray, y_b: np.ndarray, discrete: np.ndarray, disarmed: int | None, resolved: bool = True):
         """Returns (t, y, disarmed, stop, enabled) of what fires first in the step, or
-        (None, None, disarmed, None, None) when nothing does."""
+        (None, None, disarmed, None, None) when nothing does; ``resolved``: no relation
+        is uncertified over the whole step."""
         limit = resolution(t_a, t_b, t_b - t_a)
-        found, disarmed = self.interval(rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit)
+        found, disarmed = self.interval(rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit, resolved)
         if found is not None:
             return found
         return None, None, disarmed, None, None
 
-    def interval(self, rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit):
+    def interval(self, rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit, resolved):
         run, nc = self.run, self.run.nc
         Z = rt.Z  # its discrete and parameter columns are set when the flow starts
         ts = t_a + (t_b - t_a) * rt.fractions
@@ -89,9 +94,10 @@ class Scanner:
         for k in range(len(ts) - 1):
             if status[k, 0]:
                 left_t, right_t = ts[k], ts[k + 1]
-                if uncertified[k].any() and right_t - left_t > limit:
+                alone = not uncertified[k].any()
+                if not (alone and resolved) and right_t - left_t > limit:
                     found, disarmed = self.interval(rt, dense, y_of, left_t, Y[k], right_t, Y[k + 1], discrete,
-                                                    disarmed, limit)
+                                                    disarmed, limit, alone)
                     if found is not None:
                         return found, disarmed
                     continue

@@ -490,7 +490,8 @@ class Run:
                 if status[0]:
                     dense = solver.dense_output()
                     event = self.scanner.step(rt, dense, scalar_interpolant(dense), t_prev, rt.prev[2:].copy(),
-                                              y_prev, t_new, current.copy(), y_new, discrete, disarmed)
+                                              y_prev, t_new, current.copy(), y_new, discrete, disarmed,
+                                              resolved=not status[2])
                     t_event, y_event, disarmed, stop, enabled = event
                     if stop is not None:
                         x_event = np.concatenate([y_event, discrete])

@@ -5,9 +5,9 @@ and scipy/integrate/_ivp/ivp.py (``find_active_events``, ``handle_events``, ``so
 installed scipy 1.17.1 for the semantics.  The models are restated, not copied; each test names the scipy
 test it follows and where its expected value comes from.
 
-Record-only events (``hybrid.Event``), backward integration and ``first_step`` after a late jump are the
-API being built (see the brief in tests/conformance/conformance_util.py's users): tests that use them fail
-with AttributeError/TypeError/ModelError until it lands.
+Record-only events (``hybrid.Event``), backward integration and ``first_step`` after a late jump are API
+being built alongside this suite: tests that use them fail with AttributeError/TypeError/ModelError until
+it lands.
 
 scipy semantics these tests pin down (from ivp.py, confirmed by running scipy 1.17.1):
 
