@@ -30,8 +30,10 @@ from .zeno import ZenoMonitor, resolution_horizon
 METHODS = {"RK23": integrate.RK23, "RK45": integrate.RK45, "DOP853": integrate.DOP853,
            "Radau": integrate.Radau, "BDF": integrate.BDF, "LSODA": integrate.LSODA}
 TERMINATIONS = ("t_final", "terminal", "event", "zeno", "blocked", "max_jumps")
-# A step shorter than this many ulps of t, this many times in a row, is a stepper that crawls.
-CRAWL_ULPS, CRAWL_STEPS = 1e4, 1000
+# A stepper that crawls: this many steps in a row, each shorter than this fraction of the
+# span (and than max_step), would need a billion steps to finish; steps at the rounding
+# level of t (64 ulps) are crawling whatever the span.
+CRAWL_FRACTION, CRAWL_STEPS = 1e-9, 1000
 
 
 def _span(t_span) -> tuple[float, float]:
@@ -345,24 +347,27 @@ class Run:
     # ----------------------------------------------------------------- flow
     def difference_jacobian(self, rhs, time: float, y: np.ndarray, exact: np.ndarray) -> np.ndarray:
         """The exact Jacobian with its non-finite columns replaced by one-sided difference
-        quotients of the flow (forward, else backward: a flow such as sqrt(max(h, 0)) is
-        finite on both sides of h = 0 but its derivative is not)."""
+        quotients of the flow: a flow such as sqrt(max(h, 0)) is finite on both sides of
+        h = 0 but its derivative is not.  Of the two sides the flatter is taken (there
+        sqrt(max(h, 0)) is constant, where a drained tank stays; the steep side makes the
+        implicit stepper's Newton iteration stiff for nothing)."""
         base = rhs(time, y)
         matrix = exact.copy()
         for i in np.flatnonzero(~np.isfinite(matrix).all(axis=0)):
             step = math.sqrt(EPS) * max(1.0, abs(y[i]))
+            columns = []
             for signed in (step, -step):
                 shifted = y.copy()
                 shifted[i] += signed
                 column = (rhs(time, shifted) - base) / signed
                 if finite(column):
-                    matrix[:, i] = column
-                    break
-            else:
+                    columns.append(column)
+            if not columns:
                 state = np.concatenate([y, self.z[1 + self.nc:1 + self.nc + self.nd]])
                 raise self.fail(f"the Jacobian of the flow of mode '{self.mode}' is not finite with respect to "
                                 f"'{self.automaton.states[i]}', and neither is a difference quotient of the flow "
                                 f"on either side", time, state)
+            matrix[:, i] = min(columns, key=lambda column: float(np.abs(column).max()))
         return matrix
 
     def solver_options(self, rt: ModeRuntime, t: float, rhs) -> dict:
@@ -435,6 +440,7 @@ class Run:
             rt.Z[:] = z  # discrete states and parameters stay put during the flow
         t_prev, y_prev = t, y0[:nc].copy()
         stalled = crawling = 0
+        crawl = max(CRAWL_FRACTION * (self.tf - self.t0), 64.0 * EPS * max(abs(self.t0), abs(self.tf)))
         keep_dense, t_eval, mode = self.dense_output, self.t_eval, self.mode
         record_t, record_j, record_mode, record_x = self.rec.t.append, self.rec.j.append, self.rec.mode.append, self.rec.x.append
         while True:
@@ -467,11 +473,12 @@ class Run:
                 continue
             stalled = 0
             self.watch(t_prev, t_new, y_new, discrete, solver)
-            if t_new - t_prev <= CRAWL_ULPS * EPS * max(abs(t_new), abs(self.tf - self.t0)) and solver.status == "running":
+            if (t_new - t_prev < crawl and t_new - t_prev < self.options["max_step"]
+                    and solver.status == "running"):
                 crawling += 1
                 if crawling >= CRAWL_STEPS:
                     raise self.fail(f"the ODE solver crawls in mode '{self.mode}': {CRAWL_STEPS} steps in a row "
-                                    f"shorter than {CRAWL_ULPS:g} ulps of t (last {t_new - t_prev:.3g}); the "
+                                    f"shorter than {crawl:.3g} (last {t_new - t_prev:.3g}): it would need over a billion steps; the "
                                     f"solution may be escaping to infinity or the problem be stiff for "
                                     f"{self.method.__name__}", t_new, np.concatenate([y_new, discrete]))
             else:

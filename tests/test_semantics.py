@@ -1,0 +1,313 @@
+"""The simulator's semantics on the defect classes of issue 10, every method, closed forms.
+
+Each test here failed on the commit before the fix (5bde436), or protects a rule of
+docs/semantics.md that a mutation of hybrid/run.py, locate.py, crossing.py or zeno.py
+would break.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import hybrid
+from hybrid import Automaton, Event, Mode, ModelError, SimulationError, Transition
+from hybrid.compile import compiled
+from models import bouncing_ball, thermostat
+
+METHODS = ["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"]
+EPS = float(np.finfo(float).eps)
+
+
+def automaton(states, modes, transitions=(), *, discrete=(), params=None, initial_mode=None, events=(), **initial):
+    return Automaton(name="test", states=list(states), discrete=list(discrete), params=params or {},
+                     modes=modes, transitions=list(transitions), events=list(events),
+                     initial={"mode": initial_mode or modes[0].name, "state": initial})
+
+
+def ulps(a: float, b: float) -> float:
+    return abs(a - b) / np.spacing(max(abs(a), abs(b)))
+
+
+# ------------------------------------------------------------- 1. relation sharing
+def test_relations_differing_in_the_last_ulps_are_not_merged():
+    base = 100.0001
+    close = float(np.nextafter(np.nextafter(np.nextafter(base, 200), 200), 200))  # 3 ulps above
+    for second in (100.0004, close):
+        model = automaton(["u"], [Mode("m", {"u": "1"}), Mode("a", {}), Mode("b", {})],
+                          [Transition("m", "a", f"u >= {base!r} and k == 0", label="A"),
+                           Transition("m", "b", f"u >= {second!r} and k == 1", label="B")],
+                          discrete=["k"], u=0.0, k=1)
+        relations = compiled(model).analysis.modes["m"].relations
+        assert len(relations) == 4  # two thresholds, k == 0, k == 1
+        traj = hybrid.simulate(model, 200.0, method="RK45")
+        assert [jp.label for jp in traj.jumps] == ["B"]
+        assert ulps(traj.jumps[0].t, second) <= 4 and (second == close or traj.jumps[0].t > 100.0003)
+
+
+# ------------------------------------------------------------- 2. one-state implicit methods
+@pytest.mark.parametrize("method", METHODS)
+def test_one_state_thermostat_on_every_method(method):
+    model = thermostat.build()
+    traj = hybrid.simulate(model, 100.0, method=method, rtol=1e-10, atol=1e-12)
+    exact = np.array(thermostat.switch_times(model, len(traj.jumps)))
+    assert traj.termination == "t_final" and len(traj.jumps) >= 20
+    assert np.max(np.abs(np.array([jp.t for jp in traj.jumps]) - exact)) < 1e-6
+
+
+# ------------------------------------------------------------- 3. options after a jump
+@pytest.mark.parametrize("method", METHODS)
+def test_first_step_and_max_step_after_a_jump_near_t_final(method):
+    # The jump at 0.95 leaves 0.05 of the span, less than first_step.
+    model = automaton(["x"], [Mode("m", {"x": "1"})], [Transition("m", "m", "x >= 0.95", {"x": "0"})], x=0.0)
+    for options in ({"first_step": 0.1}, {"first_step": 0.1, "max_step": 0.2}, {"max_step": 1e-3}):
+        traj = hybrid.simulate(model, 1.0, method=method, **options)
+        assert traj.termination == "t_final" and traj.t[-1] == 1.0
+        assert traj.jumps[0].t == pytest.approx(0.95, abs=1e-12)
+        assert traj.final_state["x"] == pytest.approx(0.05, abs=1e-12)
+
+
+# ------------------------------------------------------------- 4. non-finite Jacobian
+@pytest.mark.parametrize("method", METHODS)
+def test_draining_tank_with_an_infinite_jacobian_matches_the_closed_form(method):
+    # h' = -k sqrt(max(h, 0)): h(t) = (sqrt(h0) - k t / 2)^2 until 2 sqrt(h0) / k, then 0.  The
+    # exact Jacobian -k / (2 sqrt(h)) is infinite at h = 0 although the flow is finite.
+    tank = automaton(["h"], [Mode("m", {"h": "-k*sqrt(max(h, 0))"})], params={"k": 1.0}, h=1.0)
+    traj = hybrid.simulate(tank, 4.0, method=method, rtol=1e-10, atol=1e-12)
+    exact = np.where(traj.t < 2.0, (1.0 - traj.t / 2.0) ** 2, 0.0)
+    assert traj.termination == "t_final"
+    assert np.max(np.abs(traj.x[:, 0] - exact)) < 1e-7
+    if method in ("Radau", "BDF"):
+        assert traj.stats["jacobian_fallbacks"] >= 1  # said so, in the statistics
+    else:
+        assert traj.stats["jacobian_fallbacks"] == 0 or method == "LSODA"
+
+
+def test_every_non_finite_message_names_its_function():
+    flow = automaton(["x"], [Mode("m", {"x": "-sqrt(x) - 1"})], x=1.0)
+    with pytest.raises(SimulationError, match="the flow of mode 'm' is not finite"):
+        hybrid.simulate(flow, 5.0)
+    reset = automaton(["x"], [Mode("m", {"x": "-1"})], [Transition("m", "m", "x <= 0", {"x": "log(x - 1)"},
+                                                                   label="drop")], x=1.0)
+    with pytest.raises(SimulationError, match="the reset of transition 'drop' is not finite"):
+        hybrid.simulate(reset, 5.0)
+    invariant = automaton(["x"], [Mode("m", {"x": "-1"}, invariant="log(x) >= -50")], x=1.0)
+    with pytest.raises(SimulationError, match=r"the invariant of mode 'm' is not finite \(relation 'log\(x\) >= -50'"):
+        hybrid.simulate(invariant, 5.0)
+    event = automaton(["x"], [Mode("m", {"x": "-1"}, events=[Event("log(x) + 50", name="low")])], x=1.0)
+    with pytest.raises(SimulationError, match="an event is not finite"):
+        hybrid.simulate(event, 5.0)
+
+
+# ------------------------------------------------------------- 5. crossings inside long steps
+def _upward_crossings(amplitude, omega, phase, level, t_final):
+    """Where amplitude*sin(omega*t + phase) >= level first holds after being false, from t = 0
+    (and t = 0 itself if it holds there): the self-loop's firing times, its guard held back
+    after each jump until it has been seen false."""
+    base = math.asin(level / amplitude)
+    times = [0.0] if amplitude * math.sin(phase) >= level else []
+    n = math.ceil((phase - base) / (2 * math.pi))
+    while True:
+        t = (base + 2 * math.pi * n - phase) / omega
+        if t > t_final:
+            return np.array(times)
+        if t > 1e-12:
+            times.append(t)
+        n += 1
+
+
+oscillations = st.tuples(st.floats(0.5, 2.0), st.floats(3.0, 60.0), st.floats(0.0, 2 * math.pi),
+                         st.floats(-0.9, 0.9))
+
+
+@settings(max_examples=12)
+@given(oscillations, st.sampled_from(["t", "x"]))
+def test_oscillating_guards_lose_no_crossing_on_any_method(wave, variable):
+    """Randomised oscillating guards on a linear flow (x' = 1 from 0, so x = t) against the
+    closed-form crossing times; the default LSODA steps over many periods at once."""
+    amplitude, omega, phase, fraction = wave
+    level = fraction * amplitude
+    guard = f"{amplitude!r}*sin({omega!r}*{variable} + {phase!r}) >= {level!r}"
+    model = automaton(["x"], [Mode("m", {"x": "1"})], [Transition("m", "m", guard, {"k": "k + 1"})],
+                      discrete=["k"], x=0.0, k=0)
+    exact = _upward_crossings(amplitude, omega, phase, level, 6.0)
+    for method in METHODS:
+        traj = hybrid.simulate(model, 6.0, method=method)
+        times = np.array([jp.t for jp in traj.jumps])
+        assert len(times) == len(exact), (method, times, exact)
+        # Closed form through asin: a few ulps of omega t, over omega.
+        assert np.max(np.abs(times - exact), initial=0.0) < 1e-11 * max(1.0, 6.0 * omega) / omega, method
+
+
+# ------------------------------------------------------------- 6. Zeno after t_final
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "LSODA"])
+def test_no_zeno_cut_for_an_accumulation_point_after_t_final(method):
+    ball = bouncing_ball.build(e=0.8, height=1.0)
+    zeno = bouncing_ball.zeno_time(ball)
+    exact = bouncing_ball.impact_times(ball, 400)
+    for before in (1e-2, 1e-3, 3e-4):
+        t_final = zeno - before
+        traj = hybrid.simulate(ball, t_final, method=method, rtol=1e-10, atol=1e-12)
+        assert traj.termination == "t_final", traj.message
+        assert len(traj.jumps) == sum(1 for t in exact if t <= t_final)
+
+
+def test_zeno_horizon_follows_the_solver_tolerances():
+    from hybrid.zeno import resolution_horizon
+
+    assert resolution_horizon(1e-8, 1e-10) == pytest.approx(1e-4)
+    assert resolution_horizon(1e-12, 1e-14) == pytest.approx(1e-6)
+    ball = bouncing_ball.build(e=0.8, height=1.0)
+    loose = hybrid.simulate(ball, 100.0, method="RK45", rtol=1e-6, atol=1e-8)
+    tight = hybrid.simulate(ball, 100.0, method="RK45", rtol=1e-12, atol=1e-14)
+    assert loose.termination == tight.termination == "zeno"
+    assert len(tight.jumps) > len(loose.jumps) + 10  # tighter tolerances resolve more impacts
+
+
+@pytest.mark.parametrize("method", ["RK45", "DOP853"])
+def test_zeno_time_is_extrapolated_not_the_last_jump(method):
+    for e, height in [(0.8, 1.0), (0.5, 2.0), (0.9, 0.3)]:
+        ball = bouncing_ball.build(e=e, height=height)
+        traj = hybrid.simulate(ball, 100.0, method=method, rtol=1e-10, atol=1e-12)
+        assert traj.termination == "zeno"
+        exact = bouncing_ball.zeno_time(ball)
+        # measured 3e-14 .. 2e-12; the last impact is ~1e-5 before the accumulation point
+        assert abs(traj.zeno_time - exact) < 1e-9
+        assert exact - traj.jumps[-1].t > 1e-7
+
+
+# ------------------------------------------------------------- 7. located times at every scale
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("scale", [1e-12, 7e-5, 1.0, 3e6])
+def test_located_times_are_within_ulps_of_the_crossing_at_every_scale(method, scale):
+    crossing = 0.7 * scale
+    for guard, fraction in ((f"u >= {crossing!r}", 0.5), (f"t >= {crossing!r}", 0.7), (f"u >= {crossing!r}", 0.35)):
+        model = automaton(["u"], [Mode("m", {"u": "1"}), Mode("e", {})], [Transition("m", "e", guard)], u=0.0)
+        # a first step ending on, or just before, the crossing
+        traj = hybrid.simulate(model, scale, method=method, first_step=fraction * scale)
+        assert len(traj.jumps) == 1
+        assert ulps(traj.jumps[0].t, crossing) <= 4, (guard, traj.jumps[0].t)
+
+
+def test_event_tolerance_is_relative():
+    # An absolute tolerance of 1e-9 would make u >= 1e-12 hold at u = 0.
+    model = automaton(["u"], [Mode("m", {"u": "1"}), Mode("e", {})], [Transition("m", "e", "u >= 1e-12")], u=0.0)
+    traj = hybrid.simulate(model, 1e-11)
+    assert traj.jumps[0].t == pytest.approx(1e-12, rel=1e-14)
+
+
+# ------------------------------------------------------------- 8. crawling and budgets
+def test_a_crawling_solver_ends_with_a_simulation_error():
+    pole = automaton(["y"], [Mode("m", {"y": "tan(y + 1)"})], y=0.0)
+    with pytest.raises(SimulationError, match="crawls|no progress|solver failed") as info:
+        hybrid.simulate(pole, 2.0, method="RK45", rtol=1e-6)
+    assert info.value.t == pytest.approx(0.1726, abs=1e-3) and info.value.mode == "m"
+    singular = automaton(["x"], [Mode("m", {"x": "x + pi - 1e300/x"})], x=1.0)
+    for method in ("RK45", "LSODA"):
+        with pytest.raises(SimulationError):
+            hybrid.simulate(singular, 2.0, method=method)
+
+
+def test_step_and_time_budgets():
+    decay = automaton(["x"], [Mode("m", {"x": "-x"})], x=1.0)
+    with pytest.raises(SimulationError, match="max_steps = 5") as info:
+        hybrid.simulate(decay, 100.0, method="RK45", max_steps=5, rtol=1e-12)
+    assert len(info.value.trajectory.t) == 6
+    with pytest.raises(SimulationError, match="time_limit"):
+        hybrid.simulate(decay, 1e3, method="RK23", rtol=1e-13, atol=1e-15, time_limit=0.05)
+    assert hybrid.simulate(decay, 1.0, max_steps=10_000, time_limit=60.0).termination == "t_final"
+
+
+# ------------------------------------------------------------- backward integration
+@pytest.mark.parametrize("method", METHODS)
+def test_backward_integration_of_a_decay(method):
+    decay = automaton(["x"], [Mode("m", {"x": "-x"})], x=1.0)
+    traj = hybrid.simulate(decay, (1.0, 0.0), method=method, rtol=1e-10, atol=1e-12, t_eval=[0.75, 0.5, 0.25])
+    assert traj.t[0] == 1.0 and traj.t[-1] == 0.0 and np.all(np.diff(traj.t) < 0)
+    np.testing.assert_allclose(traj.x[:, 0], np.exp(1.0 - traj.t), rtol=1e-8)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_backward_run_retraces_the_forward_run(method):
+    # The elastic ball with a guard symmetric in v is reversible: forward to T, then back.
+    ball = automaton(["x", "v"], [Mode("fly", {"x": "v", "v": "-9.81"}, invariant="x >= 0")],
+                     [Transition("fly", "fly", "x <= 0", {"v": "-v"}, label="bounce")], x=1.0, v=0.0)
+    forward = hybrid.simulate(ball, 3.0, method=method, rtol=1e-11, atol=1e-13)
+    back = hybrid.simulate(ball, (3.0, 0.0), x0=forward.final_state, method=method, rtol=1e-11, atol=1e-13,
+                           dense_output=True)
+    assert back.termination == "t_final" and len(back.jumps) == len(forward.jumps) == 3
+    np.testing.assert_allclose([jp.t for jp in back.jumps][::-1], [jp.t for jp in forward.jumps], atol=1e-8)
+    assert back.final_state["x"] == pytest.approx(1.0, abs=1e-7) and back.final_state["v"] == pytest.approx(0.0, abs=1e-6)
+    # the dense output of a backward run is read in real time
+    t1 = math.sqrt(2 / 9.81)
+    assert back.at(0.5 * t1, j=len(back.jumps))["x"] == pytest.approx(1 - 0.5 * 9.81 * (0.5 * t1) ** 2, abs=1e-7)
+
+
+def test_backward_time_guard_fires_at_its_first_instant_in_the_direction_of_integration():
+    model = automaton(["x"], [Mode("a", {"x": "1"}), Mode("b", {"x": "-1"})],
+                      [Transition("a", "b", "t <= 1.25", label="switch")], x=0.0)
+    traj = hybrid.simulate(model, (2.0, 0.0), method="RK45")
+    assert [jp.t for jp in traj.jumps] == [pytest.approx(1.25, abs=1e-14)]
+    # x' = 1 backward from 2 to 1.25 (x = -0.75), then x' = -1 back to 0 (x = 0.5)
+    assert traj.final_state["x"] == pytest.approx(0.5, abs=1e-10)
+
+
+# ------------------------------------------------------------- record-only events
+@pytest.mark.parametrize("method", METHODS)
+def test_events_on_a_harmonic_oscillator(method):
+    # x = cos t, v = -sin t: x falls through 0 at pi/2 + 2 pi k, v rises through 0 at pi + 2 pi k
+    osc = automaton(["x", "v"], [Mode("m", {"x": "v", "v": "-x"},
+                                      events=[Event("x", direction=-1, name="down"), Event("v", direction=1)])],
+                    x=1.0, v=0.0)
+    traj = hybrid.simulate(osc, 20.0, method=method, rtol=1e-10, atol=1e-12)
+    down = [ev.t for ev in traj.events if ev.name == "down"]
+    up = [ev.t for ev in traj.events if ev.name == "v"]
+    np.testing.assert_allclose(down, [math.pi / 2 + 2 * math.pi * k for k in range(3)], atol=1e-8)
+    np.testing.assert_allclose(up, [math.pi + 2 * math.pi * k for k in range(3)], atol=1e-8)
+    assert all(ev.direction == -1 for ev in traj.events if ev.name == "down")
+    assert all(abs(ev.state["x"]) < 1e-8 for ev in traj.events if ev.name == "down")
+    assert traj.termination == "t_final" and not traj.jumps
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_terminal_event_after_n_crossings(method):
+    osc = automaton(["x", "v"], [Mode("m", {"x": "v", "v": "-x"})], x=1.0, v=0.0,
+                    events=[Event("x", terminal=3, name="zero")])
+    traj = hybrid.simulate(osc, 20.0, method=method, rtol=1e-10, atol=1e-12)
+    assert traj.termination == "event" and traj.status == 0 and traj.success
+    assert [ev.direction for ev in traj.events] == [-1, 1, -1]
+    assert traj.t[-1] == pytest.approx(5 * math.pi / 2, abs=1e-8)
+
+
+def test_events_and_jumps_together_and_per_mode():
+    # The ball: record every apex (v falls through 0) in flight; events do not jump.
+    ball = bouncing_ball.build(e=0.5, height=1.0)
+    modes = [Mode(m.name, m.flow, m.invariant, events=[Event("v", direction=-1, name="apex")]) for m in ball.modes]
+    with_events = Automaton(name="ball", states=ball.states, params=ball.params, modes=modes,
+                            transitions=ball.transitions, initial=ball.initial)
+    plain = hybrid.simulate(ball, 2.0, rtol=1e-10, atol=1e-12)
+    traj = hybrid.simulate(with_events, 2.0, rtol=1e-10, atol=1e-12)
+    assert [jp.t for jp in traj.jumps] == pytest.approx([jp.t for jp in plain.jumps], abs=1e-12)
+    impacts = [jp.t for jp in traj.jumps]
+    # apex halfway between impacts k and k+1 (the drop from rest at t0 is not a crossing)
+    expected = [(a + b) / 2 for a, b in zip(impacts, impacts[1:])]
+    apexes = [ev.t for ev in traj.events]
+    np.testing.assert_allclose(apexes[:len(expected)], expected, atol=1e-8)
+    assert [ev.j for ev in traj.events[:3]] == [1, 2, 3]
+
+
+def test_events_round_trip_through_model_files(tmp_path):
+    osc = automaton(["x", "v"], [Mode("m", {"x": "v", "v": "-x"}, events=[Event("x - 0.5", direction=1, terminal=2)])],
+                    x=1.0, v=0.0, events=[Event("v", name="v zero")])
+    for suffix in ("toml", "json"):
+        path = tmp_path / f"osc.{suffix}"
+        hybrid.dump(osc, path)
+        assert hybrid.load(path) == osc
+    with pytest.raises(ModelError, match="direction must be"):
+        Event("x", direction=2)
+    with pytest.raises(ModelError, match="terminal must be"):
+        Event("x", terminal=-1)
+    with pytest.raises(ModelError, match="event 'bad'"):
+        automaton(["x"], [Mode("m", {"x": "1"}, events=[Event("y + 1", name="bad")])], x=0.0)
