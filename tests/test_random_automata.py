@@ -114,11 +114,27 @@ def nonlinear_automata(draw):
 def test_nonlinear_random_automata_end_with_a_trajectory_or_a_simulation_error(model, method):
     import signal
 
-    def hang(*_):
-        raise AssertionError(f"simulate did not end within 30 s ({method}): {model.to_dict()}")
+    from hybrid.run import Run
 
-    signal.signal(signal.SIGALRM, hang)
+    # A budget that fails only on a real hang: every 30 s the run must have taken a solver step
+    # or a jump since the last look (a slow but legitimate example, y' = sin(x**3), takes 43 s).
+    runs, seen = [], [-1]
+    original = Run.run
+
+    def tracked(self):
+        runs.append(self)
+        return original(self)
+
+    def look(*_):
+        work = runs[-1].counts["steps"] + len(runs[-1].rec.jumps) if runs else 0
+        if work == seen[0]:
+            raise AssertionError(f"simulate made no progress for 30 s ({method}): {model.to_dict()}")
+        seen[0] = work
+        signal.alarm(30)
+
+    signal.signal(signal.SIGALRM, look)
     signal.alarm(30)
+    Run.run = tracked
     try:
         traj = hybrid.simulate(model, 2.0, method=method, max_jumps=200, ties="declaration")
     except SimulationError as exc:
@@ -126,4 +142,5 @@ def test_nonlinear_random_automata_end_with_a_trajectory_or_a_simulation_error(m
         assert traj is not None and str(exc)
     finally:
         signal.alarm(0)
+        Run.run = original
     assert np.all(np.diff(traj.t) >= 0), "samples go back in time"

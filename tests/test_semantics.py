@@ -224,7 +224,7 @@ def test_step_and_time_budgets():
 @pytest.mark.parametrize("method", METHODS)
 def test_backward_integration_of_a_decay(method):
     decay = automaton(["x"], [Mode("m", {"x": "-x"})], x=1.0)
-    traj = hybrid.simulate(decay, (1.0, 0.0), method=method, rtol=1e-10, atol=1e-12, t_eval=[0.75, 0.5, 0.25])
+    traj = hybrid.simulate(decay, (1.0, 0.0), method=method, rtol=1e-10, atol=1e-12, t_eval=[0.75, 0.5, 0.25, 0.0])
     assert traj.t[0] == 1.0 and traj.t[-1] == 0.0 and np.all(np.diff(traj.t) < 0)
     np.testing.assert_allclose(traj.x[:, 0], np.exp(1.0 - traj.t), rtol=1e-8)
 
@@ -291,11 +291,12 @@ def test_events_and_jumps_together_and_per_mode():
     traj = hybrid.simulate(with_events, 2.0, rtol=1e-10, atol=1e-12)
     assert [jp.t for jp in traj.jumps] == pytest.approx([jp.t for jp in plain.jumps], abs=1e-12)
     impacts = [jp.t for jp in traj.jumps]
-    # apex halfway between impacts k and k+1 (the drop from rest at t0 is not a crossing)
-    expected = [(a + b) / 2 for a, b in zip(impacts, impacts[1:])]
+    # apex halfway between impacts k and k+1; as under solve_ivp, v = 0 at t0 followed by
+    # v < 0 is a crossing, recorded at t0
+    expected = [0.0] + [(a + b) / 2 for a, b in zip(impacts, impacts[1:])]
     apexes = [ev.t for ev in traj.events]
     np.testing.assert_allclose(apexes[:len(expected)], expected, atol=1e-8)
-    assert [ev.j for ev in traj.events[:3]] == [1, 2, 3]
+    assert [ev.j for ev in traj.events[:4]] == [0, 1, 2, 3]
 
 
 def test_events_round_trip_through_model_files(tmp_path):
