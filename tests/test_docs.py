@@ -76,3 +76,19 @@ def test_shell_examples_run(page, command, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     argv = shlex.split(command.split("#", 1)[0])[1:]
     assert main(argv) == 0, f"{page.name}: `{command}` failed"
+
+
+def test_accuracy_figures_quoted_in_the_docs_are_what_the_script_prints():
+    """docs/scripts/accuracy.py produces the closed-form accuracy figures that
+    docs/semantics.md (Zeno times) and docs/models.md (thermostat) quote."""
+    script = ROOT / "docs" / "scripts" / "accuracy.py"
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, check=True, cwd=ROOT).stdout
+    zeno = dict(((e, method), value) for e, method, value in
+                re.findall(r"ball e = ([\d.]+), (\w+)\s*: zeno, Zeno time error (\S+)", out))
+    assert len(zeno) == 4
+    semantics = (ROOT / "docs" / "semantics.md").read_text()
+    quoted = (f"to {zeno[('0.8', 'RK45')]} (e = 0.8) and {zeno[('0.9', 'RK45')]} (e = 0.9) with RK45, and to "
+              f"{zeno[('0.8', 'LSODA')]} (e = 0.8) and {zeno[('0.9', 'LSODA')]} (e = 0.9) with LSODA")
+    assert quoted in semantics
+    thermostat = re.search(r"thermostat: \d+ switches in 1000 s, largest error (\S+)", out).group(1)
+    assert f"({thermostat} at rtol 1e-10" in (ROOT / "docs" / "models.md").read_text()

@@ -27,8 +27,9 @@ def test_ball_zeno_time_is_reported():
         ball = bouncing_ball.build(e=e, height=height)
         traj = hybrid.simulate(ball, 100.0, rtol=1e-10, atol=1e-12)
         assert traj.termination == "zeno", traj.message
-        # The issue asks for 1e-2; measured: 4e-10, 3e-11 and 1.6e-4 (e = 0.9, LSODA's noisier dwell ratios).
-        assert traj.zeno_time == pytest.approx(bouncing_ball.zeno_time(ball), abs=1e-3)
+        # Measured (LSODA, horizon sqrt(1e-10) = 1e-5): 2.1e-9, 1.9e-10, 1.5e-8.  The last impact is
+        # about 1e-5 before the accumulation point, so a Zeno time without extrapolation fails this.
+        assert traj.zeno_time == pytest.approx(bouncing_ball.zeno_time(ball), abs=1e-7)
         assert traj.status == 1 and not traj.success
 
 
