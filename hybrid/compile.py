@@ -232,7 +232,7 @@ class Compiled:
         self.analysis = analysis
         z = analysis.z
         self.flow: dict[str, ca.Function] = {}
-        # [g; dg/dt; d2g/dt2; scale] of the mode's relations (hybrid.crossing)
+        # (z, event_tol) -> [g; dg/dt; d2g/dt2; scale; truth] of the mode's relations (hybrid.crossing)
         self.relation_state: dict[str, ca.Function] = {}
         self.condition_sets: dict[str, crossing.Conditions] = {}
         self.step_check: dict[str, ca.Function] = {}
@@ -246,6 +246,7 @@ class Compiled:
         self.outputs: dict[str, ca.Function] = {}
         n_c = analysis.n_continuous
         moving = ca.vertcat(z[0], z[1:1 + n_c])
+        event_tol = ca.SX.sym("event_tol")
         for name, info in analysis.modes.items():
             self.flow[name] = ca.Function(f"flow_{info.number}", [z], [ca.cse(info.flow)])
             # Per relation: value, first and second time derivatives along the flow (Jacobian-
@@ -256,10 +257,13 @@ class Compiled:
                 rate = ca.jtimes(rel, moving, along)
                 curvature = ca.jtimes(rate, moving, along)
                 scale = ca.vertcat(*[r.scale if r.scale is not None else ca.fabs(r.g) for r in info.relations])
-                state = ca.vertcat(rel, rate, curvature, scale)
+                kinds = crossing._Kinds([r.kind for r in info.relations])
+                partial = ca.vertcat(rel, rate, curvature, scale)
+                truth = kinds.truth(rel, kinds.tolerance(z[0], partial, event_tol))
+                state = ca.vertcat(partial, truth)
             else:
                 state = ca.SX(0, 1)
-            self.relation_state[name] = ca.Function(f"relation_state_{info.number}", [z], [ca.cse(state)])
+            self.relation_state[name] = ca.Function(f"relation_state_{info.number}", [z, event_tol], [ca.cse(state)])
             self.condition_sets[name] = crossing.Conditions(info.relations, relation_index(info),
                                                             [tr.guard for tr in info.transitions], info.invariant,
                                                             info.event_relations)

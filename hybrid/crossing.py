@@ -2,12 +2,12 @@
 one or two buffer calls rather than dozens of small numpy operations.
 
 Every point carries, per relation ``g`` of a mode (kinds le/lt/eq/ne, see
-:mod:`hybrid.expr`), its *relation state* ``R = [g; r; c; s]``: the value,
-its first and second time derivatives along the flow (``r = dg/dt``,
-``c = d2g/dt2``, CasADi Jacobian-vector products) and its scale
-``s = |a| + |b|`` (for the comparison of ``a`` with ``b``).  The relation's
-tolerance at the point is ``tol = event_tol * (s + |r| |t|)``: the rounding
-level of g itself and of g over a few ulps of t (docs/semantics.md).
+:mod:`hybrid.expr`), its *relation state* ``R = [g; r; c; s; truth]``: the
+value, its first and second time derivatives along the flow (``r = dg/dt``,
+``c = d2g/dt2``, CasADi Jacobian-vector products), its scale
+``s = |a| + |b|`` (for the comparison of ``a`` with ``b``), and its truth
+with the tolerance ``tol = event_tol * (s + |r| |t|)``: the rounding level
+of g itself and of g over a few ulps of t (docs/semantics.md).
 
 Between two points a and b, h apart, a relation is tested three ways:
 
@@ -50,6 +50,8 @@ import casadi as ca
 
 from .expr import And, BoolExpr, IfElse, Not, Or, Relation
 
+EPS = 2.0 ** -52
+
 
 class _Kinds:
     """0/1 masks of the relation kinds, so that every test below is built with a
@@ -70,7 +72,7 @@ class _Kinds:
 
     def tolerance(self, t: ca.SX, R: ca.SX, event_tol: ca.SX) -> ca.SX:
         m = self.m
-        return event_tol * (R[3 * m:] + ca.fabs(R[m:2 * m]) * ca.fabs(t))
+        return event_tol * (R[3 * m:4 * m] + ca.fabs(R[m:2 * m]) * ca.fabs(t))
 
     def tests(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
               event_tol: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
@@ -97,7 +99,9 @@ class _Kinds:
         # quintic bound.  Resolved: the cubic's second derivatives are those of the relation
         # to 10 %, so that its crossings (and hidden pairs) are the relation's.
         free = ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest > margin)
-        resolved = mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b))
+        # (plus the rounding level of the fit's coefficients, where both curvatures are ~0)
+        resolved = mismatch <= (0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b))
+                                + 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)))
         uncertified = ca.logic_not(ca.logic_or(free, resolved))
         return changed, hidden, uncertified
 
@@ -191,26 +195,28 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     """See the module docstring."""
     m = conditions.kinds.m
     z = ca.SX.sym("z", nz)
-    prev = ca.SX.sym("prev", 2 + 4 * m)
+    prev = ca.SX.sym("prev", 2 + 5 * m)
     t_a, event_tol, R_a = prev[0], prev[1], prev[2:]
-    cur = state(z)
+    cur = state(z, event_tol)
     _, _, uncertified, status = conditions.interval(t_a, R_a, z[0], cur, event_tol)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
-    return ca.Function("step_check", [z, prev], [cur, ca.vertcat(status, total, ca.mmax(uncertified))])
+    outputs = ca.cse([cur, ca.vertcat(status, total, ca.mmax(uncertified))])
+    return ca.Function("step_check", [z, prev], outputs)
 
 
 def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:
     """See the module docstring."""
     Z = ca.SX.sym("Z", nz, points)
     event_tol = ca.SX.sym("event_tol")
-    columns = [state(Z[:, k]) for k in range(points)]
+    columns = [state(Z[:, k], event_tol) for k in range(points)]
     changed, hidden, uncertified, status = [], [], [], []
     for k in range(points - 1):
         parts = conditions.interval(Z[0, k], columns[k], Z[0, k + 1], columns[k + 1], event_tol)
         for out, part in zip((changed, hidden, uncertified, status), parts):
             out.append(part)
-    return ca.Function("step_scan", [Z, event_tol],
-                       [ca.cse(ca.horzcat(*columns)), ca.cse(ca.horzcat(*changed)), ca.cse(ca.horzcat(*hidden)),
-                        ca.cse(ca.horzcat(*uncertified)), ca.cse(ca.horzcat(*status))])
+    # One common-subexpression pass over all outputs: the tests share the points' values.
+    outputs = ca.cse([ca.horzcat(*columns), ca.horzcat(*changed), ca.horzcat(*hidden), ca.horzcat(*uncertified),
+                      ca.horzcat(*status)])
+    return ca.Function("step_scan", [Z, event_tol], outputs)

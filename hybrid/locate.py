@@ -27,6 +27,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy import optimize
 
+from .interpolant import scalar_interpolant
 from .runtime import EPS, ModeRuntime, finite
 
 TINY = 5e-324
@@ -63,13 +64,13 @@ class Scanner:
     def __init__(self, run) -> None:
         self.run = run
 
-    def step(self, rt: ModeRuntime, dense, y_of, t_a: float, R_a: np.ndarray, y_a: np.ndarray, t_b: float,
+    def step(self, rt: ModeRuntime, dense, t_a: float, R_a: np.ndarray, y_a: np.ndarray, t_b: float,
              R_b: np.ndarray, y_b: np.ndarray, discrete: np.ndarray, disarmed: int | None, resolved: bool = True):
         """Returns (t, y, disarmed, stop, enabled) of what fires first in the step, or
         (None, None, disarmed, None, None) when nothing does; ``resolved``: no relation
         is uncertified over the whole step."""
         limit = resolution(t_a, t_b, t_b - t_a)
-        found, disarmed = self.interval(rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit, resolved)
+        found, disarmed = self.interval(rt, dense, None, t_a, y_a, t_b, y_b, discrete, disarmed, limit, resolved)
         if found is not None:
             return found
         return None, None, disarmed, None, None
@@ -85,14 +86,24 @@ class Scanner:
         if rt.samples:
             Z[1:-1, 1:1 + nc] = np.asarray(dense(ts[1:-1])).reshape(-1, rt.samples)[:nc].T
         rt.scan()
-        # Copies: a refinement below scans again into the same buffers.
-        R, changed, hidden, uncertified, status = (view.copy() for view in rt.scan_views)
-        Y = Z[:, 1:1 + nc].copy()
+        R, changed, hidden, uncertified, status = rt.scan_views
+        Y = Z[:, 1:1 + nc]
         if not finite(R):
             k = int(np.nonzero(~np.isfinite(R).all(axis=1))[0][0])
-            run.not_finite_relations(rt, ts[k], Y[k], R[k], discrete)
+            run.not_finite_relations(rt, ts[k], Y[k].copy(), R[k], discrete)
+        wanted = np.flatnonzero(status[:, 0])
+        if not wanted.size and disarmed is None and not rt.events:
+            return None, disarmed
+        copied = False
         for k in range(len(ts) - 1):
             if status[k, 0]:
+                if not copied:
+                    # A refinement or a probe below scans or evaluates into the same buffers.
+                    R, changed, hidden, uncertified, status, Y = (a.copy() for a in (R, changed, hidden, uncertified,
+                                                                                    status, Y))
+                    copied = True
+                if y_of is None:
+                    y_of = scalar_interpolant(dense)
                 left_t, right_t = ts[k], ts[k + 1]
                 alone = not uncertified[k].any()
                 if not (alone and resolved) and right_t - left_t > limit:
@@ -101,35 +112,56 @@ class Scanner:
                     if found is not None:
                         return found, disarmed
                     continue
-                found = self.examine(rt, y_of, left_t, right_t, Y[k], Y[k + 1], R[k], R[k + 1], changed[k] != 0,
-                                     hidden[k], discrete, disarmed)
+                found, disarmed = self.examine(rt, y_of, left_t, right_t, Y[k], Y[k + 1], R[k], R[k + 1],
+                                               changed[k] != 0, hidden[k], discrete, disarmed)
                 if found is not None:
                     return found, disarmed
-            truth = rt.truth(ts[k + 1], R[k + 1])
-            disarmed = rt.still_held(disarmed, truth)
-            run.track_events(rt, R[k + 1])
+            if disarmed is not None:
+                disarmed = rt.still_held(disarmed, rt.truth(ts[k + 1], R[k + 1]))
+            if rt.events:
+                run.track_events(rt, R[k + 1])
         return None, disarmed
 
     def examine(self, rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, hidden, discrete,
                 disarmed):
-        """A sub-interval with a truth change or a hidden crossing: probe, then locate."""
+        """A sub-interval with a truth change or a hidden crossing: probe, then locate.
+        Returns (what fires, the held-back transition after the sub-interval)."""
+        if flips.any():
+            return self.bracket(rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete,
+                                disarmed)
+        s_star = hidden.min()
+        if s_star >= 1.0:
+            return None, disarmed
+        # A hidden pair: probe at the fit's extremum; if the truth differs there, the pair is
+        # two brackets, [left, probe] and [probe, right], taken in time order.
+        t_star = left_t + s_star * (right_t - left_t)
+        y_star = y_of(t_star)[:self.run.nc]
+        R_star = self.run.state_at(rt, t_star, y_star)
+        truth_star = rt.truth(t_star, R_star)
+        flips = rt.changes(R_left, R_star, rt.truth(left_t, R_left), truth_star) & (hidden < 1.0)
         if not flips.any():
-            s_star = hidden.min()
-            if s_star >= 1.0:
-                return None
-            t_star = left_t + s_star * (right_t - left_t)
-            y_star = y_of(t_star)[:self.run.nc]
-            R_star = self.run.state_at(rt, t_star, y_star)
-            flips = rt.changes(R_left, R_star, rt.truth(left_t, R_left), rt.truth(t_star, R_star)) & (hidden < 1.0)
-            if not flips.any():
-                return None
-            right_t, y_right, R_right = t_star, y_star, R_star
+            return None, disarmed
+        found, disarmed = self.bracket(rt, y_of, left_t, t_star, y_left, y_star, R_left, R_star, flips, discrete,
+                                       disarmed)
+        if found is not None:
+            return found, disarmed
+        if disarmed is not None:
+            disarmed = rt.still_held(disarmed, truth_star)
+        if rt.events:
+            self.run.track_events(rt, R_star)
+        back = rt.changes(R_star, R_right, truth_star, rt.truth(right_t, R_right))
+        if not back.any():
+            return None, disarmed
+        return self.bracket(rt, y_of, t_star, right_t, y_star, y_right, R_star, R_right, back, discrete, disarmed)
+
+    def bracket(self, rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed):
         if (flips.sum() == 1 and rt.ordered[flips].all() and not rt.is_event[flips].any()
                 and rt.quiet(rt.truth(right_t, R_right), disarmed)):
             # One inequality flipped and nothing holds after it: nothing could fire in
             # between, so there is no need to locate the flip.
-            return None
-        return self.locate(rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed)
+            return None, disarmed
+        found = self.locate(rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed)
+        return found, disarmed
 
     def locate(self, rt: ModeRuntime, y_of, t_a: float, t_b: float, y_a: np.ndarray, y_b: np.ndarray,
                R_a: np.ndarray, R_b: np.ndarray, changed: np.ndarray, discrete: np.ndarray, disarmed: int | None):

@@ -26,8 +26,8 @@ def finite(values: np.ndarray) -> bool:
 class ModeRuntime:
     """One mode's compiled functions on the shared input buffer ``z``.
 
-    The relation state ``R = [g; dg/dt; d2g/dt2; scale]`` (hybrid.crossing) is what
-    every decision reads; ``truth(t, R)`` is the tolerant truth of each relation.
+    The relation state ``R = [g; dg/dt; d2g/dt2; scale; truth]`` (hybrid.crossing) is
+    what every decision reads; ``truth(t, R)`` is the tolerant truth of each relation.
     """
 
     def __init__(self, info: ModeInfo, comp, z: np.ndarray, event_tol: float, samples: int) -> None:
@@ -35,19 +35,19 @@ class ModeRuntime:
         self.name = info.name
         self.comp = comp
         self.flow = Evaluator(comp.flow[info.name], z)
-        self.state = Evaluator(comp.relation_state[info.name], z)
+        self.tol_in = np.array([event_tol])
+        self.state = Evaluator(comp.relation_state[info.name], z, self.tol_in)
         self.m = m = len(info.relations)
         self.event_tol = event_tol
         self.samples = samples
         if m:
             # prev = [t_a, event_tol, R_a]: the step start, kept from the step before.
-            self.prev = np.zeros(2 + 4 * m)
+            self.prev = np.zeros(2 + 5 * m)
             self.prev[1] = event_tol
             self.check = Evaluator(comp.step_check[info.name], z, self.prev)
             self.points = samples + 2
             self.fractions = np.linspace(0.0, 1.0, self.points)
             self.Z = np.zeros((self.points, len(z)))
-            self.tol_in = np.array([event_tol])
             self.scan = Evaluator(comp.step_scan(info.name, self.points), self.Z, self.tol_in)
             rows = (self.points,) + (self.points - 1,) * 4
             self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, rows))
@@ -72,7 +72,8 @@ class ModeRuntime:
         return self.event_tol * (R[3 * m:4 * m] + np.abs(R[m:2 * m]) * abs(t))
 
     def truth(self, t: float, R: np.ndarray) -> np.ndarray:
-        return self.kinds.truth(R[:self.m], self.tolerance(t, R))
+        """The tolerant truth of each relation, computed with R by the compiled function."""
+        return R[4 * self.m:] != 0
 
     def changes(self, R_a: np.ndarray, R_b: np.ndarray, truth_a: np.ndarray, truth_b: np.ndarray) -> np.ndarray:
         """Relations whose truth flips between two points (or, for eq/ne, whose sign does)."""
