@@ -33,8 +33,9 @@ Between two points a and b, h apart, a relation is tested three ways:
   ``total`` the sum of ``cur`` and of the continuous states (finite exactly
   when all of them are, barring overflow).  ``status`` is 1 when some guard
   may hold, the invariant may fail, or an event may cross, given the three
-  tests (three-valued evaluation of the conditions); 0 means the step needs
-  no closer look; ``uncertain`` is 1 when some relation is uncertified over
+  tests (three-valued evaluation of the conditions), where over a whole step
+  only certification counts (a relation merely *resolved* may still alias);
+  0 means the step needs no closer look; ``uncertain`` is 1 when some relation is uncertified over
   the whole step.
 * ``step_scan(Z, event_tol) -> (R, changed, hidden, uncertified, status)`` on
   P points (columns of Z): R at every point, and per interval and relation
@@ -103,7 +104,7 @@ class _Kinds:
         resolved = mismatch <= (0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b))
                                 + 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)))
         uncertified = ca.logic_not(ca.logic_or(free, resolved))
-        return changed, hidden, uncertified
+        return changed, hidden, uncertified, ca.logic_not(free)
 
 
 def _extrema(A, B, C, d, e) -> tuple[ca.SX, ca.SX]:
@@ -182,10 +183,14 @@ class Conditions:
             status = ca.logic_or(status, moving[k])
         return status
 
-    def interval(self, t_a, R_a, t_b, R_b, event_tol):
+    def interval(self, t_a, R_a, t_b, R_b, event_tol, step: bool = False):
+        """The tests over one interval, and its status.  For a whole solver step
+        (``step``) a relation counts as possibly moving unless it is certified
+        crossing-free: being resolved is trusted only once confirmed by a scan one
+        level down (hybrid.locate), since a single level can be aliased."""
         kinds, m = self.kinds, self.kinds.m
-        changed, hidden, uncertified = kinds.tests(t_b - t_a, t_a, R_a, t_b, R_b, event_tol)
-        moving = ca.logic_or(ca.logic_or(changed, hidden < 1.0), uncertified)
+        changed, hidden, uncertified, unfree = kinds.tests(t_b - t_a, t_a, R_a, t_b, R_b, event_tol)
+        moving = ca.logic_or(ca.logic_or(changed, hidden < 1.0), unfree if step else uncertified)
         status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, event_tol),
                              kinds.tolerance(t_b, R_b, event_tol), moving)
         return changed, hidden, uncertified, status
@@ -198,7 +203,7 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     prev = ca.SX.sym("prev", 2 + 5 * m)
     t_a, event_tol, R_a = prev[0], prev[1], prev[2:]
     cur = state(z, event_tol)
-    _, _, uncertified, status = conditions.interval(t_a, R_a, z[0], cur, event_tol)
+    _, _, uncertified, status = conditions.interval(t_a, R_a, z[0], cur, event_tol, step=True)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])

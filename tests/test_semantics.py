@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import hybrid
@@ -113,7 +113,7 @@ def _upward_crossings(amplitude, omega, phase, level, t_final):
         t = (base + 2 * math.pi * n - phase) / omega
         if t > t_final:
             return np.array(times)
-        if t > 1e-12:
+        if t > 0.0:
             times.append(t)
         n += 1
 
@@ -129,6 +129,8 @@ def test_oscillating_guards_lose_no_crossing_on_any_method(wave, variable):
     closed-form crossing times; the default LSODA steps over many periods at once."""
     amplitude, omega, phase, fraction = wave
     level = fraction * amplitude
+    # not on the boundary at t0 or at t_final, where rounding decides
+    assume(abs(amplitude * math.sin(phase) - level) > 1e-9 and abs(amplitude * math.sin(6 * omega + phase) - level) > 1e-9)
     guard = f"{amplitude!r}*sin({omega!r}*{variable} + {phase!r}) >= {level!r}"
     model = automaton(["x"], [Mode("m", {"x": "1"})], [Transition("m", "m", guard, {"k": "k + 1"})],
                       discrete=["k"], x=0.0, k=0)
