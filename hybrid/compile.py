@@ -232,7 +232,7 @@ class Compiled:
         self.analysis = analysis
         z = analysis.z
         self.flow: dict[str, ca.Function] = {}
-        # (z, event_tol) -> [g; dg/dt; d2g/dt2; scale; truth] of the mode's relations (hybrid.crossing)
+        # (z, event_tol) -> [g; dg/dt; d2g/dt2; d3g/dt3; scale; truth] of the mode's relations (hybrid.crossing)
         self.relation_state: dict[str, ca.Function] = {}
         self.condition_sets: dict[str, crossing.Conditions] = {}
         self.step_check: dict[str, ca.Function] = {}
@@ -256,9 +256,10 @@ class Compiled:
                 rel = ca.vertcat(*[r.g for r in info.relations])
                 rate = ca.jtimes(rel, moving, along)
                 curvature = ca.jtimes(rate, moving, along)
+                jerk = ca.jtimes(curvature, moving, along)
                 scale = ca.vertcat(*[r.scale if r.scale is not None else ca.fabs(r.g) for r in info.relations])
                 kinds = crossing._Kinds([r.kind for r in info.relations])
-                partial = ca.vertcat(rel, rate, curvature, scale)
+                partial = ca.vertcat(rel, rate, curvature, jerk, scale)
                 truth = kinds.truth(rel, kinds.tolerance(z[0], partial, event_tol))
                 state = ca.vertcat(partial, truth)
             else:

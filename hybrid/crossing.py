@@ -2,9 +2,9 @@
 one or two buffer calls rather than dozens of small numpy operations.
 
 Every point carries, per relation ``g`` of a mode (kinds le/lt/eq/ne, see
-:mod:`hybrid.expr`), its *relation state* ``R = [g; r; c; s; truth]``: the
-value, its first and second time derivatives along the flow (``r = dg/dt``,
-``c = d2g/dt2``, CasADi Jacobian-vector products), its scale
+:mod:`hybrid.expr`), its *relation state* ``R = [g; r; c; j; s; truth]``:
+the value, its first, second and third time derivatives along the flow
+(``r = dg/dt``, ``c``, ``j``: CasADi Jacobian-vector products), its scale
 ``s = |a| + |b|`` (for the comparison of ``a`` with ``b``), and its truth
 with the tolerance ``tol = event_tol * (s + |r| |t|)``: the rounding level
 of g itself and of g over a few ulps of t (docs/semantics.md).
@@ -29,7 +29,7 @@ Between two points a and b, h apart, a relation is tested three ways:
   shrinks like h^4, until it is certified or reaches the resolution limit.
 
 * ``step_check(z, prev) -> (cur, [status, total, uncertain])``: ``cur`` is R at the
-  step end ``z``, ``prev = [t_a, event_tol, R_a]`` at the step start;
+  step end ``z``, ``prev = [t_a, event_tol, rtol, R_a]`` at the step start;
   ``total`` the sum of ``cur`` and of the continuous states (finite exactly
   when all of them are, barring overflow).  ``status`` is 1 when some guard
   may hold, the invariant may fail, or an event may cross, given the three
@@ -37,7 +37,7 @@ Between two points a and b, h apart, a relation is tested three ways:
   only certification counts (a relation merely *resolved* may still alias);
   0 means the step needs no closer look; ``uncertain`` is 1 when some relation is uncertified over
   the whole step.
-* ``step_scan(Z, event_tol) -> (R, changed, hidden, uncertified, status)`` on
+* ``step_scan(Z, [event_tol, rtol]) -> (R, changed, hidden, uncertified, status)`` on
   P points (columns of Z): R at every point, and per interval and relation
   the three tests (``hidden`` as the position s in (0, 1) of the extremum, 2
   where there is none), and per interval the status as above.
@@ -73,14 +73,15 @@ class _Kinds:
 
     def tolerance(self, t: ca.SX, R: ca.SX, event_tol: ca.SX) -> ca.SX:
         m = self.m
-        return event_tol * (R[3 * m:4 * m] + ca.fabs(R[m:2 * m]) * ca.fabs(t))
+        return event_tol * (R[4 * m:5 * m] + ca.fabs(R[m:2 * m]) * ca.fabs(t))
 
     def tests(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
-              event_tol: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+              tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         """(changed, hidden position, uncertified) of every relation over one interval."""
         m = self.m
-        g_a, r_a, c_a = R_a[:m], R_a[m:2 * m], R_a[2 * m:3 * m]
-        g_b, r_b, c_b = R_b[:m], R_b[m:2 * m], R_b[2 * m:3 * m]
+        g_a, r_a, c_a, j_a = R_a[:m], R_a[m:2 * m], R_a[2 * m:3 * m], R_a[3 * m:4 * m]
+        g_b, r_b, c_b, j_b = R_b[:m], R_b[m:2 * m], R_b[2 * m:3 * m], R_b[3 * m:4 * m]
+        event_tol, rtol = tols[0], tols[1]
         tol_a, tol_b = self.tolerance(t_a, R_a, event_tol), self.tolerance(t_b, R_b, event_tol)
         flip = self.truth(g_a, tol_a) != self.truth(g_b, tol_b)
         changed = ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
@@ -96,13 +97,24 @@ class _Kinds:
         mismatch = ca.fmax(ca.fabs(curve_a - fit_a), ca.fabs(curve_b - fit_b))
         margin = mismatch / 16.0 + self.band * tol
         same_side = ca.sign(d) == ca.sign(e)
+        # Resolved: the cubic's second and third derivatives are those of the relation at
+        # both ends to 10 % (plus the rounding level of the fit's coefficients, where they are
+        # ~0, and g's own tolerance), so that its crossings (and hidden pairs) are the
+        # relation's.  Matching four derivatives at both ends makes aliasing (a relation
+        # oscillating between the ends yet matching them) a contrived coincidence.
+        # (values and slopes come from the solver, good to about its rtol)
+        floor = (64.0 * EPS + 4.0 * rtol) * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol
+        jerk_a, jerk_b, fit_j = h * h * h * j_a, h * h * h * j_b, 6.0 * A
+        resolved = ca.logic_and(
+            mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)) + floor,
+            ca.fmax(ca.fabs(jerk_a - fit_j), ca.fabs(jerk_b - fit_j))
+            <= 0.1 * (ca.fabs(jerk_a) + ca.fabs(jerk_b) + 2.0 * ca.fabs(fit_j)) + floor)
         # Certified crossing-free: the cubic keeps away from the boundary by more than the
-        # quintic bound.  Resolved: the cubic's second derivatives are those of the relation
-        # to 10 %, so that its crossings (and hidden pairs) are the relation's.
-        free = ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest > margin)
-        # (plus the rounding level of the fit's coefficients, where both curvatures are ~0)
-        resolved = mismatch <= (0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b))
-                                + 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)))
+        # quintic bound, for a resolved relation or one that could not reach the boundary
+        # even moving at twice its larger end rate.
+        unreachable = nearest > 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + margin
+        free = ca.logic_and(ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest > margin),
+                            ca.logic_or(resolved, unreachable))
         uncertified = ca.logic_not(ca.logic_or(free, resolved))
         return changed, hidden, uncertified, ca.logic_not(free)
 
@@ -183,13 +195,14 @@ class Conditions:
             status = ca.logic_or(status, moving[k])
         return status
 
-    def interval(self, t_a, R_a, t_b, R_b, event_tol, step: bool = False):
+    def interval(self, t_a, R_a, t_b, R_b, tols, step: bool = False):
         """The tests over one interval, and its status.  For a whole solver step
         (``step``) a relation counts as possibly moving unless it is certified
         crossing-free: being resolved is trusted only once confirmed by a scan one
         level down (hybrid.locate), since a single level can be aliased."""
         kinds, m = self.kinds, self.kinds.m
-        changed, hidden, uncertified, unfree = kinds.tests(t_b - t_a, t_a, R_a, t_b, R_b, event_tol)
+        changed, hidden, uncertified, unfree = kinds.tests(t_b - t_a, t_a, R_a, t_b, R_b, tols)
+        event_tol = tols[0]
         moving = ca.logic_or(ca.logic_or(changed, hidden < 1.0), unfree if step else uncertified)
         status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, event_tol),
                              kinds.tolerance(t_b, R_b, event_tol), moving)
@@ -200,10 +213,10 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     """See the module docstring."""
     m = conditions.kinds.m
     z = ca.SX.sym("z", nz)
-    prev = ca.SX.sym("prev", 2 + 5 * m)
-    t_a, event_tol, R_a = prev[0], prev[1], prev[2:]
-    cur = state(z, event_tol)
-    _, _, uncertified, status = conditions.interval(t_a, R_a, z[0], cur, event_tol, step=True)
+    prev = ca.SX.sym("prev", 3 + 6 * m)
+    t_a, tols, R_a = prev[0], prev[1:3], prev[3:]
+    cur = state(z, tols[0])
+    _, _, uncertified, status = conditions.interval(t_a, R_a, z[0], cur, tols, step=True)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
@@ -214,14 +227,14 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
 def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:
     """See the module docstring."""
     Z = ca.SX.sym("Z", nz, points)
-    event_tol = ca.SX.sym("event_tol")
-    columns = [state(Z[:, k], event_tol) for k in range(points)]
+    tols = ca.SX.sym("tols", 2)
+    columns = [state(Z[:, k], tols[0]) for k in range(points)]
     changed, hidden, uncertified, status = [], [], [], []
     for k in range(points - 1):
-        parts = conditions.interval(Z[0, k], columns[k], Z[0, k + 1], columns[k + 1], event_tol)
+        parts = conditions.interval(Z[0, k], columns[k], Z[0, k + 1], columns[k + 1], tols)
         for out, part in zip((changed, hidden, uncertified, status), parts):
             out.append(part)
     # One common-subexpression pass over all outputs: the tests share the points' values.
     outputs = ca.cse([ca.horzcat(*columns), ca.horzcat(*changed), ca.horzcat(*hidden), ca.horzcat(*uncertified),
                       ca.horzcat(*status)])
-    return ca.Function("step_scan", [Z, event_tol], outputs)
+    return ca.Function("step_scan", [Z, tols], outputs)

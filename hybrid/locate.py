@@ -8,7 +8,8 @@ time order, each sub-interval is
 
 * refined (scanned again at as many points inside it) while some relation is
   *uncertified* on it, or on the interval it was cut from, and it is longer
-  than the resolution limit (:func:`resolution`): a crossing is trusted to a
+  than the resolution limit (:func:`resolution`), within a budget of
+  ``REFINEMENTS`` scans per step: a crossing is trusted to a
   cubic only when two nested levels agree that the cubic is the relation's
   (one level can be fooled by aliasing: a relation oscillating a whole number
   of times between two points can match their values and derivatives), so
@@ -31,6 +32,9 @@ from .interpolant import scalar_interpolant
 from .runtime import EPS, ModeRuntime, finite
 
 TINY = 5e-324
+# Refinement scans per solver step at most: near the rounding level of a relation the
+# tests can stay uncertain at every level, and the scan would branch to its limit.
+REFINEMENTS = 64
 
 
 def resolution(t_a: float, t_b: float, step: float) -> float:
@@ -70,6 +74,7 @@ class Scanner:
         (None, None, disarmed, None, None) when nothing does; ``resolved``: no relation
         is uncertified over the whole step."""
         limit = resolution(t_a, t_b, t_b - t_a)
+        self.budget = REFINEMENTS
         found, disarmed = self.interval(rt, dense, None, t_a, y_a, t_b, y_b, discrete, disarmed, limit, resolved)
         if found is not None:
             return found
@@ -106,7 +111,8 @@ class Scanner:
                     y_of = scalar_interpolant(dense)
                 left_t, right_t = ts[k], ts[k + 1]
                 alone = not uncertified[k].any()
-                if not (alone and resolved) and right_t - left_t > limit:
+                if not (alone and resolved) and right_t - left_t > limit and self.budget > 0:
+                    self.budget -= 1
                     found, disarmed = self.interval(rt, dense, y_of, left_t, Y[k], right_t, Y[k + 1], discrete,
                                                     disarmed, limit, alone)
                     if found is not None:

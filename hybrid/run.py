@@ -102,7 +102,7 @@ class Run(Flows):
         self.nc, self.nd = analysis.n_continuous, analysis.n_discrete
         self.z = np.zeros(analysis.z.shape[0])
         self.z[1 + self.nc + self.nd:] = parameter_vector(automaton, analysis, dict(params or {}))
-        self.runtime = {name: ModeRuntime(info, comp, self.z, self.event_tol, self.event_samples)
+        self.runtime = {name: ModeRuntime(info, comp, self.z, self.event_tol, self.event_samples, float(rtol))
                         for name, info in analysis.modes.items()}
         self.x = self._initial_state(x0)
         self.mode = mode or automaton.initial["mode"]
@@ -178,7 +178,7 @@ class Run(Flows):
         """Raise, naming the guard, invariant or event and the relation whose value (or
         rate) is not finite."""
         m = rt.m
-        bad = ~np.isfinite(R[:4 * m].reshape(4, m)).all(axis=0)
+        bad = ~np.isfinite(R[:5 * m].reshape(5, m)).all(axis=0)
         k = int(np.flatnonzero(bad)[0]) if bad.any() else 0
         relation = rt.info.relations[k]
         owners = [f"the guard of transition '{tr.name}'" for tr in rt.transitions
@@ -260,6 +260,20 @@ class Run(Flows):
         count = self.event_counts[spec.name] = self.event_counts.get(spec.name, 0) + 1
         return bool(spec.terminal) and count >= int(spec.terminal)
 
+    def events_at_the_end(self, rt: ModeRuntime, t: float, x: np.ndarray) -> bool:
+        """An event expression that reaches zero exactly at t_final (to its tolerance) has
+        crossed there, as solve_ivp counts it: the run ends on the boundary, which it
+        would pass.  True when that stops the run as a terminal event."""
+        if not rt.events:
+            return False
+        R = self.state_at(rt, t, x[:self.nc])
+        truth, signs, stop = rt.truth(t, R), self.signs[rt.name], False
+        for k in rt.events:
+            before = signs[k]
+            if truth[k] and before != 0.0 and np.sign(R[k]) != -before:
+                stop |= self.record_event(rt, k, t, x[:self.nc], -before)
+        return stop
+
     # ----------------------------------------------------------------- run
     def run(self) -> HybridTrajectory:
         t, x = self.t0, self.x
@@ -316,6 +330,9 @@ class Run(Flows):
             self.reset_events(rt, start)
             t, x, disarmed, stop, pending = self.flow(rt, t, x, j, disarmed, start)
             if stop == "t_final":
+                if self.events_at_the_end(rt, t, x):
+                    return self.trajectory("event", f"terminal event '{self.rec.events[-1].name}' at "
+                                           f"t = {self.real(t):.10g}")
                 return self.trajectory("t_final", f"t_final = {self.real(self.tf):g} reached")
             if stop == "event":
                 return self.trajectory("event", f"terminal event '{self.rec.events[-1].name}' at "

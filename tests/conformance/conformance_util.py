@@ -10,17 +10,25 @@ Tolerances.  A located crossing time is compared with its closed form to
 the zero of a relation whose time derivative is ``rate`` by that amount over
 ``|rate|``.  ``k = 100`` is the allowance for the global error of an adaptive
 stepper (rtol/atol bound the error of one step; over O(100) steps the global
-error of these steppers is typically 10-100 times that; measured on the
-scipy side with plain ``solve_ivp`` on the same problems, the worst case was
-BDF at ~15 rtol·scale/|rate|).  With rtol = 1e-10, atol = 1e-12 and unit
-scale and rate this gives 1e-8, the accuracy the suite asks of jump and event
-times.
+error of these steppers is typically 10-100 times that).  Measured with plain
+``solve_ivp`` on the suite's problems (rational system, oscillator, test_args,
+y' = y (t - 2)), the worst event time was BDF's at about k = 11; the one case
+found beyond k = 100 is a final state after ten time units of backward growth,
+scipy's BDF at k = 139 (an expected failure in test_diffeq_callbacks.py).
+With rtol = 1e-10, atol = 1e-12 and unit scale and rate this gives 1e-8, the
+accuracy the suite asks of jump and event times.
 
 Where the crossing depends on ``t`` only (time guards, time events), no
-state error enters: the root is located on the dense output by brentq with
-``xtol = rtol = 4 eps`` (scipy's ``solve_event_equation``; docs/semantics.md,
-"to about 4 ulp in t"), so ``locate_tol(t)`` = 4 eps (1 + |t|) plus a little
-rounding is used.
+state error enters: the root is located on the dense output by brentq to a
+few ulps of t (scipy's ``solve_event_equation`` uses xtol = rtol = 4 eps;
+docs/semantics.md, "Located crossings": xtol = 2 eps |t|, rtol = 4 eps, then
+moved by ulps to the far side), so ``locate_tol(t)`` = 8 eps (1 + |t|) is used.
+
+A guard relation holds within its tolerance band (docs/semantics.md,
+"Relations, zero crossings and the tolerance"): tol = event_tol (|a| + |b| +
+|dg/dt| |t|) with event_tol = 64 eps, so a guard may fire up to tol/|dg/dt|
+before the exact boundary: ``guard_tol``; and the state at a jump lies within
+``relation_tol`` of the boundary.
 """
 
 from __future__ import annotations
@@ -34,7 +42,7 @@ import hybrid
 METHODS = ["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"]
 RTOL, ATOL = 1e-10, 1e-12
 EPS = float(np.finfo(float).eps)
-EVENT_TOL = 1e-9            # simulate(..., event_tol=1e-9), the relation tolerance (docs/semantics.md)
+EVENT_TOL = 64 * EPS        # simulate's default event_tol, relative (docs/semantics.md)
 
 
 def crossing_tol(rate: float, scale: float = 1.0, rtol: float = RTOL, atol: float = ATOL, k: float = 100.0) -> float:
@@ -52,9 +60,15 @@ def locate_tol(t: float) -> float:
     return 8.0 * EPS * (1.0 + abs(t))
 
 
-def guard_tol(rate: float) -> float:
-    """A relation holds within ``event_tol`` of its boundary: a guard may fire up to event_tol/|rate| early."""
-    return EVENT_TOL / abs(rate) + locate_tol(1.0)
+def relation_tol(rate: float, scale: float = 1.0, t: float = 1.0) -> float:
+    """The band within which a relation a - b holds at its boundary: event_tol (|a| + |b| + |rate| |t|),
+    plus the ulps the located point may lie past it (``locate_tol(t) |rate|``)."""
+    return EVENT_TOL * (abs(scale) + abs(rate) * abs(t)) + locate_tol(t) * abs(rate)
+
+
+def guard_tol(rate: float, scale: float = 1.0, t: float = 1.0) -> float:
+    """How early (in t) a guard may fire: the relation band over its rate, plus the location in t."""
+    return relation_tol(rate, scale, t) / abs(rate) + locate_tol(t)
 
 
 def automaton(states, modes, transitions=(), initial_mode=None, x0=None, params=None, events=None,

@@ -14,8 +14,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import hybrid
-from conformance_util import (ATOL, EVENT_TOL, METHODS, RTOL, automaton, crossing_tol, guard_tol, locate_tol, mode,
-                              records, state_tol, times)
+from conformance_util import (ATOL, METHODS, RTOL, automaton, crossing_tol, guard_tol, locate_tol, mode, records,
+                              relation_tol, state_tol, times)
 
 
 # --- bouncing balls -----------------------------------------------------------------------------------------
@@ -59,7 +59,8 @@ def test_elastic_ball_100_bounces(method):
     fall through the floor over 1500 bounces); shortened here to 100 bounces for time.
     Closed form: impacts at (2k - 1) T1, T1 = sqrt(2*50/9.8) = 3.19438, k = 1..100 (run to 200 T1).
     Expected: the 100 impact times to crossing_tol(g T1, scale 50) = 1.6e-8 (the state error does not
-    decay: e = 1), the ball never below -event_tol, and its speed at impact g T1 at every bounce.
+    decay: e = 1), the ball never below the floor by more than the relation band (relation_tol), and its
+    speed at impact g T1 at every bounce.
     """
     g, h = 9.8, 50.0
     t1 = math.sqrt(2 * h / g)
@@ -71,7 +72,7 @@ def test_elastic_ball_100_bounces(method):
     assert len(traj.jumps) == 100
     assert_allclose(times(traj.jumps), (2 * np.arange(1, 101) - 1) * t1, rtol=0,
                     atol=crossing_tol(g * t1, scale=h))
-    assert traj.state("x").min() >= -EVENT_TOL
+    assert traj.state("x").min() >= -relation_tol(g * t1, 0.0, 200 * t1)
     assert_allclose([jp.pre["v"] for jp in traj.jumps], -g * t1, rtol=0, atol=state_tol(g * t1))
 
 
@@ -103,7 +104,7 @@ def test_simultaneous_guards_priority_and_chain(method):
     traj = hybrid.simulate(simultaneous(2, 1), 3.0, method=method, rtol=RTOL, atol=ATOL)
     assert traj.termination == "terminal"
     assert [(jp.label, jp.j) for jp in traj.jumps] == [("by state", 0), ("chain", 1)]
-    assert traj.jumps[0].t == traj.jumps[1].t == pytest.approx(1.0, abs=guard_tol(1.0))
+    assert traj.jumps[0].t == traj.jumps[1].t == pytest.approx(1.0, abs=guard_tol(1.0, scale=2.0))
     assert traj.jumps[1].pre["x"] == pytest.approx(11.0, abs=state_tol(11.0))
     assert list(traj.j[-3:]) == [0, 1, 2] and list(traj.mode[-3:]) == ["a", "b", "d"]
 
@@ -126,7 +127,7 @@ def test_guard_exactly_on_a_step_end(method, guard):
 
     x' = 1 from 0 with first_step = max_step = 0.125: the steppers (no error, so no step change) end
     steps at 0.125 k exactly, and 0.5 is one of them.  Expected: one jump a -> b at t = 0.5 (time guard:
-    locate_tol; state guard: guard_tol, since x >= 0.5 holds from 0.5 - event_tol on), 0.5 present in
+    locate_tol; state guard: guard_tol, x >= 0.5 holding within its relation band), 0.5 present in
     traj.t exactly twice for the time guard (the pre- and post-jump samples, no duplicate step-end sample),
     then x' = -1 in b: x(1) = x(0.5) - 0.5 = 0.  One-state model.
     """
@@ -138,8 +139,8 @@ def test_guard_exactly_on_a_step_end(method, guard):
         assert jump.t == pytest.approx(0.5, abs=locate_tol(0.5))
         assert np.count_nonzero(traj.t == 0.5) == 2
     else:
-        assert jump.t == pytest.approx(0.5, abs=guard_tol(1.0))
-    assert traj.final_state["x"] == pytest.approx(0.0, abs=guard_tol(1.0) + state_tol(1.0))
+        assert jump.t == pytest.approx(0.5, abs=guard_tol(1.0, scale=1.0, t=0.5))
+    assert traj.final_state["x"] == pytest.approx(0.0, abs=2 * guard_tol(1.0, scale=1.0, t=0.5) + state_tol(1.0))
     assert traj.t[-1] == 1.0 and traj.final_mode == "b"
 
 
@@ -177,7 +178,8 @@ def test_oscillating_time_guard(method):
     1/12, 7/12, 13/12, ..., 5 + 1/12 (11 jumps), alternating; x(t) is the integral of +-1 between them.
     The relation oscillates much faster than the steps x' = +-1 needs (its steps would grow without
     bound), so max_step = 0.05 (docs/semantics.md: bound the step for fast relations; 20 steps per
-    period).  Times to guard_tol with rate |d/dt sin(w t)| = w cos(pi/6).
+    period).  Times to guard_tol with rate |d/dt sin(w t)| = w cos(pi/6), relation scale |sin| + 0.5 <= 1.5,
+    t <= t_final (~5e-14).
     """
     w = 2 * math.pi
     model = automaton(["x"], [mode("lo", {"x": "1"}), mode("hi", {"x": "-1"})],
@@ -188,10 +190,10 @@ def test_oscillating_time_guard(method):
     traj = hybrid.simulate(model, t_final, method=method, rtol=RTOL, atol=ATOL, max_step=0.05)
     switch = sorted([1 / 12 + k for k in range(6)] + [7 / 12 + k for k in range(5)])
     assert [jp.label for jp in traj.jumps] == ["up", "down"] * 5 + ["up"]
-    assert_allclose(times(traj.jumps), switch, rtol=0, atol=guard_tol(w * math.cos(math.pi / 6)))
+    assert_allclose(times(traj.jumps), switch, rtol=0, atol=guard_tol(w * math.cos(math.pi / 6), scale=1.5, t=t_final))
     edges = [0.0] + switch + [t_final]
     x_final = sum((b - a) * (1 if k % 2 == 0 else -1) for k, (a, b) in enumerate(zip(edges[:-1], edges[1:])))
-    assert traj.final_state["x"] == pytest.approx(x_final, abs=11 * guard_tol(5.0) + state_tol(5.0))
+    assert traj.final_state["x"] == pytest.approx(x_final, abs=state_tol(5.0))
 
 
 # --- backward integration ----------------------------------------------------------------------------------
@@ -254,8 +256,8 @@ def test_events_attach_to_modes_and_to_the_automaton(method):
     quarter is not recorded at 1.75 (b).  Records in the order met, each with its state (x = level).
     Times to crossing_tol(1); one-state model.
     """
-    traj = hybrid.simulate(up_and_down([hybrid.Event("x - 0.25", name="quarter")], [hybrid.Event("x - 0.5", name="half")]),
-                           1.9, method=method, rtol=RTOL, atol=ATOL)
+    model = up_and_down([hybrid.Event("x - 0.25", name="quarter")], [hybrid.Event("x - 0.5", name="half")])
+    traj = hybrid.simulate(model, 1.9, method=method, rtol=RTOL, atol=ATOL)
     got = [(r.name, r.mode, r.j, r.direction) for r in traj.events]
     assert got == [("quarter", "a", 0, +1), ("half", "a", 0, +1), ("half", "b", 1, -1)]
     assert_allclose(times(traj.events), [0.25, 0.5, 1.5], rtol=0, atol=crossing_tol(1.0) + guard_tol(1.0))
