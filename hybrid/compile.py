@@ -232,7 +232,7 @@ class Compiled:
         self.analysis = analysis
         z = analysis.z
         self.flow: dict[str, ca.Function] = {}
-        # (z, event_tol) -> [g; dg/dt; d2g/dt2; d3g/dt3; scale; truth] of the mode's relations (hybrid.crossing)
+        # (z, [event_tol, rtol, atol]) -> [g; dg/dt; d2g/dt2; d3g/dt3; scale; noise; truth] of the mode's relations (hybrid.crossing)
         self.relation_state: dict[str, ca.Function] = {}
         self.condition_sets: dict[str, crossing.Conditions] = {}
         self.step_check: dict[str, ca.Function] = {}
@@ -246,7 +246,7 @@ class Compiled:
         self.outputs: dict[str, ca.Function] = {}
         n_c = analysis.n_continuous
         moving = ca.vertcat(z[0], z[1:1 + n_c])
-        event_tol = ca.SX.sym("event_tol")
+        tols = ca.SX.sym("tols", 3)  # event_tol, rtol, atol
         for name, info in analysis.modes.items():
             self.flow[name] = ca.Function(f"flow_{info.number}", [z], [ca.cse(info.flow)])
             # Per relation: value, first and second time derivatives along the flow (Jacobian-
@@ -259,12 +259,15 @@ class Compiled:
                 jerk = ca.jtimes(curvature, moving, along)
                 scale = ca.vertcat(*[r.scale if r.scale is not None else ca.fabs(r.g) for r in info.relations])
                 kinds = crossing._Kinds([r.kind for r in info.relations])
-                partial = ca.vertcat(rel, rate, curvature, jerk, scale)
-                truth = kinds.truth(rel, kinds.tolerance(z[0], partial, event_tol))
+                # How well the solver knows g: rtol of its scale, atol through its state gradient.
+                gradient = ca.sum2(ca.fabs(ca.jacobian(rel, z[1:1 + n_c]))) if n_c else ca.SX.zeros(rel.shape)
+                noise = tols[1] * scale + tols[2] * gradient
+                partial = ca.vertcat(rel, rate, curvature, jerk, scale, noise)
+                truth = kinds.truth(rel, kinds.tolerance(z[0], partial, tols[0]))
                 state = ca.vertcat(partial, truth)
             else:
                 state = ca.SX(0, 1)
-            self.relation_state[name] = ca.Function(f"relation_state_{info.number}", [z, event_tol], [ca.cse(state)])
+            self.relation_state[name] = ca.Function(f"relation_state_{info.number}", [z, tols], [ca.cse(state)])
             self.condition_sets[name] = crossing.Conditions(info.relations, relation_index(info),
                                                             [tr.guard for tr in info.transitions], info.invariant,
                                                             info.event_relations)

@@ -2,10 +2,11 @@
 one or two buffer calls rather than dozens of small numpy operations.
 
 Every point carries, per relation ``g`` of a mode (kinds le/lt/eq/ne, see
-:mod:`hybrid.expr`), its *relation state* ``R = [g; r; c; j; s; truth]``:
+:mod:`hybrid.expr`), its *relation state* ``R = [g; r; c; j; s; n; truth]``:
 the value, its first, second and third time derivatives along the flow
 (``r = dg/dt``, ``c``, ``j``: CasADi Jacobian-vector products), its scale
-``s = |a| + |b|`` (for the comparison of ``a`` with ``b``), and its truth
+``s = |a| + |b|`` (for the comparison of ``a`` with ``b``), its noise
+``n = rtol s + atol |dg/dx|_1`` (how well the solver's state determines it), and its truth
 with the tolerance ``tol = event_tol * (s + |r| |t|)``: the rounding level
 of g itself and of g over a few ulps of t (docs/semantics.md).
 
@@ -29,7 +30,7 @@ Between two points a and b, h apart, a relation is tested three ways:
   shrinks like h^4, until it is certified or reaches the resolution limit.
 
 * ``step_check(z, prev) -> (cur, [status, total, uncertain])``: ``cur`` is R at the
-  step end ``z``, ``prev = [t_a, event_tol, rtol, R_a]`` at the step start;
+  step end ``z``, ``prev = [t_a, event_tol, rtol, atol, R_a]`` at the step start;
   ``total`` the sum of ``cur`` and of the continuous states (finite exactly
   when all of them are, barring overflow).  ``status`` is 1 when some guard
   may hold, the invariant may fail, or an event may cross, given the three
@@ -37,7 +38,7 @@ Between two points a and b, h apart, a relation is tested three ways:
   only certification counts (a relation merely *resolved* may still alias);
   0 means the step needs no closer look; ``uncertain`` is 1 when some relation is uncertified over
   the whole step.
-* ``step_scan(Z, [event_tol, rtol]) -> (R, changed, hidden, uncertified, status)`` on
+* ``step_scan(Z, [event_tol, rtol, atol]) -> (R, changed, hidden, uncertified, status)`` on
   P points (columns of Z): R at every point, and per interval and relation
   the three tests (``hidden`` as the position s in (0, 1) of the extremum, 2
   where there is none), and per interval the status as above.
@@ -81,7 +82,8 @@ class _Kinds:
         m = self.m
         g_a, r_a, c_a, j_a = R_a[:m], R_a[m:2 * m], R_a[2 * m:3 * m], R_a[3 * m:4 * m]
         g_b, r_b, c_b, j_b = R_b[:m], R_b[m:2 * m], R_b[2 * m:3 * m], R_b[3 * m:4 * m]
-        event_tol, rtol = tols[0], tols[1]
+        event_tol = tols[0]
+        noise = R_a[5 * m:6 * m] + R_b[5 * m:6 * m]
         tol_a, tol_b = self.tolerance(t_a, R_a, event_tol), self.tolerance(t_b, R_b, event_tol)
         flip = self.truth(g_a, tol_a) != self.truth(g_b, tol_b)
         changed = ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
@@ -102,8 +104,8 @@ class _Kinds:
         # ~0, and g's own tolerance), so that its crossings (and hidden pairs) are the
         # relation's.  Matching four derivatives at both ends makes aliasing (a relation
         # oscillating between the ends yet matching them) a contrived coincidence.
-        # (values and slopes come from the solver, good to about its rtol)
-        floor = (64.0 * EPS + 4.0 * rtol) * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol
+        # (values and slopes come from the solver, good to its rtol and atol: noise)
+        floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol + 8.0 * noise
         jerk_a, jerk_b, fit_j = h * h * h * j_a, h * h * h * j_b, 6.0 * A
         resolved = ca.logic_and(
             mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)) + floor,
@@ -213,9 +215,9 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     """See the module docstring."""
     m = conditions.kinds.m
     z = ca.SX.sym("z", nz)
-    prev = ca.SX.sym("prev", 3 + 6 * m)
-    t_a, tols, R_a = prev[0], prev[1:3], prev[3:]
-    cur = state(z, tols[0])
+    prev = ca.SX.sym("prev", 4 + 7 * m)
+    t_a, tols, R_a = prev[0], prev[1:4], prev[4:]
+    cur = state(z, tols)
     _, _, uncertified, status = conditions.interval(t_a, R_a, z[0], cur, tols, step=True)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
@@ -227,8 +229,8 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
 def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:
     """See the module docstring."""
     Z = ca.SX.sym("Z", nz, points)
-    tols = ca.SX.sym("tols", 2)
-    columns = [state(Z[:, k], tols[0]) for k in range(points)]
+    tols = ca.SX.sym("tols", 3)
+    columns = [state(Z[:, k], tols) for k in range(points)]
     changed, hidden, uncertified, status = [], [], [], []
     for k in range(points - 1):
         parts = conditions.interval(Z[0, k], columns[k], Z[0, k + 1], columns[k + 1], tols)

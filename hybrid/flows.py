@@ -113,7 +113,7 @@ class Flows:
         if m:
             self.load(t, x)
             rt.prev[0] = t
-            rt.prev[3:] = start
+            rt.prev[4:] = start
             rt.Z[:] = z  # discrete states and parameters stay put during the flow
         t_prev, y_prev = t, y0[:nc].copy()
         stalled = crawling = 0
@@ -175,7 +175,7 @@ class Flows:
                     self.not_finite_relations(rt, t_new, y_new, current, discrete)
                 if status[0]:
                     dense = solver.dense_output()
-                    event = self.scanner.step(rt, dense, t_prev, rt.prev[3:], y_prev, t_new, current, y_new, discrete,
+                    event = self.scanner.step(rt, dense, t_prev, rt.prev[4:], y_prev, t_new, current, y_new, discrete,
                                               disarmed, resolved=not status[2])
                     t_event, y_event, disarmed, stop, enabled = event
                     if stop is not None:
@@ -189,7 +189,7 @@ class Flows:
                     if rt.events:
                         self.track_events(rt, current)
                 rt.prev[0] = t_new
-                rt.prev[3:] = current
+                rt.prev[4:] = current
             elif not finite(y_new):
                 raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
             if keep_dense or t_eval is not None:

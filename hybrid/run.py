@@ -102,7 +102,8 @@ class Run(Flows):
         self.nc, self.nd = analysis.n_continuous, analysis.n_discrete
         self.z = np.zeros(analysis.z.shape[0])
         self.z[1 + self.nc + self.nd:] = parameter_vector(automaton, analysis, dict(params or {}))
-        self.runtime = {name: ModeRuntime(info, comp, self.z, self.event_tol, self.event_samples, float(rtol))
+        self.runtime = {name: ModeRuntime(info, comp, self.z, self.event_tol, self.event_samples, float(rtol),
+                                          float(np.max(atol)))
                         for name, info in analysis.modes.items()}
         self.x = self._initial_state(x0)
         self.mode = mode or automaton.initial["mode"]
@@ -178,7 +179,7 @@ class Run(Flows):
         """Raise, naming the guard, invariant or event and the relation whose value (or
         rate) is not finite."""
         m = rt.m
-        bad = ~np.isfinite(R[:5 * m].reshape(5, m)).all(axis=0)
+        bad = ~np.isfinite(R[:6 * m].reshape(6, m)).all(axis=0)
         k = int(np.flatnonzero(bad)[0]) if bad.any() else 0
         relation = rt.info.relations[k]
         owners = [f"the guard of transition '{tr.name}'" for tr in rt.transitions

@@ -26,30 +26,30 @@ def finite(values: np.ndarray) -> bool:
 class ModeRuntime:
     """One mode's compiled functions on the shared input buffer ``z``.
 
-    The relation state ``R = [g; dg/dt; d2g/dt2; d3g/dt3; scale; truth]`` (hybrid.crossing) is
+    The relation state ``R = [g; dg/dt; d2g/dt2; d3g/dt3; scale; noise; truth]`` (hybrid.crossing) is
     what every decision reads; ``truth(t, R)`` is the tolerant truth of each relation.
     """
 
-    def __init__(self, info: ModeInfo, comp, z: np.ndarray, event_tol: float, samples: int, rtol: float) -> None:
+    def __init__(self, info: ModeInfo, comp, z: np.ndarray, event_tol: float, samples: int, rtol: float,
+                 atol: float) -> None:
         self.info = info
         self.name = info.name
         self.comp = comp
         self.flow = Evaluator(comp.flow[info.name], z)
-        self.tol_in = np.array([event_tol])
+        self.tol_in = np.array([event_tol, rtol, atol])
         self.state = Evaluator(comp.relation_state[info.name], z, self.tol_in)
         self.m = m = len(info.relations)
         self.event_tol = event_tol
         self.samples = samples
         if m:
-            # prev = [t_a, event_tol, rtol, R_a]: the step start, kept from the step before.
-            self.prev = np.zeros(3 + 6 * m)
-            self.prev[1:3] = event_tol, rtol
-            self.tols = np.array([event_tol, rtol])
+            # prev = [t_a, event_tol, rtol, atol, R_a]: the step start, kept from the step before.
+            self.prev = np.zeros(4 + 7 * m)
+            self.prev[1:4] = self.tol_in
             self.check = Evaluator(comp.step_check[info.name], z, self.prev)
             self.points = samples + 2
             self.fractions = np.linspace(0.0, 1.0, self.points)
             self.Z = np.zeros((self.points, len(z)))
-            self.scan = Evaluator(comp.step_scan(info.name, self.points), self.Z, self.tols)
+            self.scan = Evaluator(comp.step_scan(info.name, self.points), self.Z, self.tol_in)
             rows = (self.points,) + (self.points - 1,) * 4
             self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, rows))
         self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
@@ -74,7 +74,7 @@ class ModeRuntime:
 
     def truth(self, t: float, R: np.ndarray) -> np.ndarray:
         """The tolerant truth of each relation, computed with R by the compiled function."""
-        return R[5 * self.m:] != 0
+        return R[6 * self.m:] != 0
 
     def changes(self, R_a: np.ndarray, R_b: np.ndarray, truth_a: np.ndarray, truth_b: np.ndarray) -> np.ndarray:
         """Relations whose truth flips between two points (or, for eq/ne, whose sign does)."""
