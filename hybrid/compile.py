@@ -235,6 +235,7 @@ class Compiled:
         # (z, [event_tol, rtol, atol]) -> [g; dg/dt; d2g/dt2; d3g/dt3; scale; noise; truth] of the mode's relations (hybrid.crossing)
         self.relation_state: dict[str, ca.Function] = {}
         self.condition_sets: dict[str, crossing.Conditions] = {}
+        self.step_state: dict[str, ca.Function] = {}
         self.step_check: dict[str, ca.Function] = {}
         # truth of the relations (0/1) -> [every outgoing guard..., invariant]
         self.conditions: dict[str, ca.Function] = {}
@@ -263,15 +264,18 @@ class Compiled:
                 gradient = ca.sum2(ca.fabs(ca.jacobian(rel, z[1:1 + n_c]))) if n_c else ca.SX.zeros(rel.shape)
                 noise = tols[1] * scale + tols[2] * gradient
                 partial = ca.vertcat(rel, rate, curvature, jerk, scale, noise)
-                truth = kinds.truth(rel, kinds.tolerance(z[0], partial, tols[0]))
+                truth = kinds.truth(rel, crossing.tolerance(z[0], rate, scale, tols[0]))
                 state = ca.vertcat(partial, truth)
+                reduced = ca.vertcat(rel, rate, curvature, scale, truth)
             else:
-                state = ca.SX(0, 1)
+                state = reduced = ca.SX(0, 1)
             self.relation_state[name] = ca.Function(f"relation_state_{info.number}", [z, tols], [ca.cse(state)])
+            # What the per-step check needs (no third derivative, no noise: half the work).
+            self.step_state[name] = ca.Function(f"step_state_{info.number}", [z, tols], [ca.cse(reduced)])
             self.condition_sets[name] = crossing.Conditions(info.relations, relation_index(info),
                                                             [tr.guard for tr in info.transitions], info.invariant,
                                                             info.event_relations)
-            self.step_check[name] = crossing.step_check(self.relation_state[name], self.condition_sets[name],
+            self.step_check[name] = crossing.step_check(self.step_state[name], self.condition_sets[name],
                                                         z.shape[0], n_c)
             self.negated[name] = _negated_pairs(info.relations, z)
             self.conditions[name] = _conditions(info)

@@ -72,18 +72,59 @@ class _Kinds:
         return (self.le * (g <= tol) + self.lt * (g < -tol)
                 + self.eq * (ca.fabs(g) <= tol) + self.ne * (ca.fabs(g) > tol))
 
-    def tolerance(self, t: ca.SX, R: ca.SX, event_tol: ca.SX) -> ca.SX:
+    def blocks(self, R: ca.SX) -> dict[str, ca.SX]:
+        """The blocks of a relation state: full [g; r; c; j; s; n; truth] (7m) or, for
+        the per-step check, reduced [g; r; c; s; truth] (5m)."""
         m = self.m
-        return event_tol * (R[4 * m:5 * m] + ca.fabs(R[m:2 * m]) * ca.fabs(t))
+        names = "grcjsn" if R.shape[0] == 7 * m else "grcs"
+        return {name: R[k * m:(k + 1) * m] for k, name in enumerate(names)}
+
+    def tolerance(self, t: ca.SX, R: ca.SX, event_tol: ca.SX) -> ca.SX:
+        blocks = self.blocks(R)
+        return tolerance(t, blocks["r"], blocks["s"], event_tol)
+
+    def reach(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
+              tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """The per-step tests, on reduced states: (changed, cannot reach, resolved).  A
+        relation *cannot reach* its boundary within the step when, at both ends, it is
+        farther from it than twice its rate and once its curvature could carry it
+        (``2 h |r| + h^2 |c|``, the larger end values): a Taylor bound that no
+        cubic fitting is needed for, and that is not fooled by a relation lying flat at
+        both ends of a long step (the curvature term).  ``resolved``: the cubic fit's
+        second derivatives match the relation's (a hint for the scan, hybrid.locate)."""
+        a, b = self.blocks(R_a), self.blocks(R_b)
+        g_a, g_b = a["g"], b["g"]
+        event_tol = tols[0]
+        tol_a, tol_b = self.tolerance(t_a, R_a, event_tol), self.tolerance(t_b, R_b, event_tol)
+        flip = self.truth(g_a, tol_a) != self.truth(g_b, tol_b)
+        changed = ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
+        tol = ca.fmax(tol_a, tol_b)
+        edge = (self.le - self.lt) * tol
+        d, e = g_a - edge, g_b - edge
+        C, D = h * a["r"], h * b["r"]
+        curve_a, curve_b = h * h * a["c"], h * h * b["c"]
+        span = 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + ca.fmax(ca.fabs(curve_a), ca.fabs(curve_b)) + tol
+        cannot = ca.logic_and(ca.sign(d) == ca.sign(e), ca.fmin(ca.fabs(d), ca.fabs(e)) > span + self.band * tol)
+        B = 3.0 * (e - d) - 2.0 * C - D
+        A = 2.0 * (d - e) + C + D
+        fit_a, fit_b = 2.0 * B, 6.0 * A + 2.0 * B
+        mismatch = ca.fmax(ca.fabs(curve_a - fit_a), ca.fabs(curve_b - fit_b))
+        floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol \
+            + 8.0 * tols[1] * (a["s"] + b["s"])
+        resolved = mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)) + floor
+        return changed, cannot, resolved
 
     def tests(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
               tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-        """(changed, hidden position, uncertified) of every relation over one interval."""
-        m = self.m
-        g_a, r_a, c_a, j_a = R_a[:m], R_a[m:2 * m], R_a[2 * m:3 * m], R_a[3 * m:4 * m]
-        g_b, r_b, c_b, j_b = R_b[:m], R_b[m:2 * m], R_b[2 * m:3 * m], R_b[3 * m:4 * m]
+        """(changed, hidden position, uncertified, not certified free) of every relation
+        over one interval.  On reduced states (the per-step check: no third derivative,
+        no noise) only the certification without resolvedness is meaningful."""
+        a, b = self.blocks(R_a), self.blocks(R_b)
+        full = "j" in a
+        g_a, r_a, c_a = a["g"], a["r"], a["c"]
+        g_b, r_b, c_b = b["g"], b["r"], b["c"]
         event_tol = tols[0]
-        noise = R_a[5 * m:6 * m] + R_b[5 * m:6 * m]
+        noise = a["n"] + b["n"] if full else tols[1] * (a["s"] + b["s"])
         tol_a, tol_b = self.tolerance(t_a, R_a, event_tol), self.tolerance(t_b, R_b, event_tol)
         flip = self.truth(g_a, tol_a) != self.truth(g_b, tol_b)
         changed = ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
@@ -106,19 +147,29 @@ class _Kinds:
         # oscillating between the ends yet matching them) a contrived coincidence.
         # (values and slopes come from the solver, good to its rtol and atol: noise)
         floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol + 8.0 * noise
-        jerk_a, jerk_b, fit_j = h * h * h * j_a, h * h * h * j_b, 6.0 * A
-        resolved = ca.logic_and(
-            mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)) + floor,
-            ca.fmax(ca.fabs(jerk_a - fit_j), ca.fabs(jerk_b - fit_j))
-            <= 0.1 * (ca.fabs(jerk_a) + ca.fabs(jerk_b) + 2.0 * ca.fabs(fit_j)) + floor)
+        resolved = mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)) + floor
+        if full:
+            jerk_a, jerk_b, fit_j = h * h * h * a["j"], h * h * h * b["j"], 6.0 * A
+            resolved = ca.logic_and(resolved, ca.fmax(ca.fabs(jerk_a - fit_j), ca.fabs(jerk_b - fit_j))
+                                    <= 0.1 * (ca.fabs(jerk_a) + ca.fabs(jerk_b) + 2.0 * ca.fabs(fit_j)) + floor)
         # Certified crossing-free: the cubic keeps away from the boundary by more than the
         # quintic bound, for a resolved relation or one that could not reach the boundary
         # even moving at twice its larger end rate.
         unreachable = nearest > 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + margin
-        free = ca.logic_and(ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest > margin),
-                            ca.logic_or(resolved, unreachable))
+        quintic = ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest > margin)
+        if not full:
+            # Over a whole step, from its ends alone: only a relation that cannot reach the
+            # boundary is left out of the scan (a resolved-looking cubic may alias).
+            free = ca.logic_and(quintic, unreachable)
+            return changed, hidden, ca.logic_not(ca.logic_or(free, resolved)), ca.logic_not(free)
+        free = ca.logic_and(quintic, ca.logic_or(resolved, unreachable))
         uncertified = ca.logic_not(ca.logic_or(free, resolved))
         return changed, hidden, uncertified, ca.logic_not(free)
+
+
+def tolerance(t: ca.SX, rate: ca.SX, scale: ca.SX, event_tol: ca.SX) -> ca.SX:
+    """event_tol * (scale + |dg/dt| |t|): the rounding level of g, and of g over a few ulps of t."""
+    return event_tol * (scale + ca.fabs(rate) * ca.fabs(t))
 
 
 def _extrema(A, B, C, d, e) -> tuple[ca.SX, ca.SX]:
@@ -197,15 +248,22 @@ class Conditions:
             status = ca.logic_or(status, moving[k])
         return status
 
-    def interval(self, t_a, R_a, t_b, R_b, tols, step: bool = False):
-        """The tests over one interval, and its status.  For a whole solver step
-        (``step``) a relation counts as possibly moving unless it is certified
-        crossing-free: being resolved is trusted only once confirmed by a scan one
-        level down (hybrid.locate), since a single level can be aliased."""
+    def step(self, t_a, R_a, t_b, R_b, tols):
+        """(status, uncertain) of a whole solver step, from its ends (reduced states):
+        a relation counts as possibly moving unless it cannot reach its boundary."""
+        kinds, m = self.kinds, self.kinds.m
+        changed, cannot, resolved = kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
+        moving = ca.logic_or(changed, ca.logic_not(cannot))
+        status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, tols[0]),
+                             kinds.tolerance(t_b, R_b, tols[0]), moving)
+        return status, ca.mmax(ca.logic_not(resolved))
+
+    def interval(self, t_a, R_a, t_b, R_b, tols):
+        """The tests over one scanned interval (full states), and its status."""
         kinds, m = self.kinds, self.kinds.m
         changed, hidden, uncertified, unfree = kinds.tests(t_b - t_a, t_a, R_a, t_b, R_b, tols)
         event_tol = tols[0]
-        moving = ca.logic_or(ca.logic_or(changed, hidden < 1.0), unfree if step else uncertified)
+        moving = ca.logic_or(ca.logic_or(changed, hidden < 1.0), uncertified)
         status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, event_tol),
                              kinds.tolerance(t_b, R_b, event_tol), moving)
         return changed, hidden, uncertified, status
@@ -215,14 +273,14 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     """See the module docstring."""
     m = conditions.kinds.m
     z = ca.SX.sym("z", nz)
-    prev = ca.SX.sym("prev", 4 + 7 * m)
+    prev = ca.SX.sym("prev", 4 + 5 * m)
     t_a, tols, R_a = prev[0], prev[1:4], prev[4:]
     cur = state(z, tols)
-    _, _, uncertified, status = conditions.interval(t_a, R_a, z[0], cur, tols, step=True)
+    status, uncertain = conditions.step(t_a, R_a, z[0], cur, tols)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
-    outputs = ca.cse([cur, ca.vertcat(status, total, ca.mmax(uncertified))])
+    outputs = ca.cse([cur, ca.vertcat(status, total, uncertain)])
     return ca.Function("step_check", [z, prev], outputs)
 
 

@@ -179,7 +179,7 @@ class Run(Flows):
         """Raise, naming the guard, invariant or event and the relation whose value (or
         rate) is not finite."""
         m = rt.m
-        bad = ~np.isfinite(R[:6 * m].reshape(6, m)).all(axis=0)
+        bad = ~np.isfinite(R[:len(R) - m].reshape(-1, m)).all(axis=0)
         k = int(np.flatnonzero(bad)[0]) if bad.any() else 0
         relation = rt.info.relations[k]
         owners = [f"the guard of transition '{tr.name}'" for tr in rt.transitions
@@ -293,7 +293,7 @@ class Run(Flows):
             else:
                 self.load(t, x)
                 # Values and rates in one call: the flow that may follow starts from them.
-                start = rt.state().copy()
+                start = rt.step_state().copy()
                 if not finite(start):
                     self.not_finite_relations(rt, t, x[:self.nc], start, x[self.nc:])
                 values = rt.evaluate(rt.truth(t, start)).copy()

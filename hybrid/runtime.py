@@ -38,12 +38,13 @@ class ModeRuntime:
         self.flow = Evaluator(comp.flow[info.name], z)
         self.tol_in = np.array([event_tol, rtol, atol])
         self.state = Evaluator(comp.relation_state[info.name], z, self.tol_in)
+        self.step_state = Evaluator(comp.step_state[info.name], z, self.tol_in)
         self.m = m = len(info.relations)
         self.event_tol = event_tol
         self.samples = samples
         if m:
             # prev = [t_a, event_tol, rtol, atol, R_a]: the step start, kept from the step before.
-            self.prev = np.zeros(4 + 7 * m)
+            self.prev = np.zeros(4 + 5 * m)
             self.prev[1:4] = self.tol_in
             self.check = Evaluator(comp.step_check[info.name], z, self.prev)
             self.points = samples + 2
@@ -66,15 +67,9 @@ class ModeRuntime:
         self.is_event[self.events] = True
 
     # ------------------------------------------------------------ truth
-    def tolerance(self, t: float, R: np.ndarray) -> np.ndarray:
-        """Per relation: event_tol * (scale + |dg/dt| |t|), the rounding level of g and of
-        g over a few ulps of t."""
-        m = self.m
-        return self.event_tol * (R[4 * m:5 * m] + np.abs(R[m:2 * m]) * abs(t))
-
     def truth(self, t: float, R: np.ndarray) -> np.ndarray:
         """The tolerant truth of each relation, computed with R by the compiled function."""
-        return R[6 * self.m:] != 0
+        return R[len(R) - self.m:] != 0
 
     def changes(self, R_a: np.ndarray, R_b: np.ndarray, truth_a: np.ndarray, truth_b: np.ndarray) -> np.ndarray:
         """Relations whose truth flips between two points (or, for eq/ne, whose sign does)."""
