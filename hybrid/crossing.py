@@ -88,10 +88,16 @@ class _Kinds:
         """The per-step tests, on reduced states: (changed, cannot reach, resolved).  A
         relation *cannot reach* its boundary within the step when, at both ends, it is
         farther from it than twice its rate and once its curvature could carry it
-        (``2 h |r| + h^2 |c|``, the larger end values): a Taylor bound that no
-        cubic fitting is needed for, and that is not fooled by a relation lying flat at
-        both ends of a long step (the curvature term).  ``resolved``: the cubic fit's
-        second derivatives match the relation's (a hint for the scan, hybrid.locate)."""
+        (``2 h |r| + h^2 |c|``, the larger end values): a Taylor bound that no cubic
+        fitting is needed for, and that is not fooled by a relation lying flat at both
+        ends of a long step (the curvature term); or when the step's ends are those of
+        one parabola (the second-order expansion from the start predicts the end's value
+        and rate, and the curvature is the same at both ends, each to 10 %) and that
+        parabola stays on the relation's side over the step: exact for relations
+        quadratic in t along the flow (the bouncing ball), and an aliasing relation
+        would have to match five end conditions by coincidence.  ``resolved``: the
+        cubic fit's second derivatives match the relation's (a hint for the scan,
+        hybrid.locate)."""
         a, b = self.blocks(R_a), self.blocks(R_b)
         g_a, g_b = a["g"], b["g"]
         event_tol = tols[0]
@@ -104,13 +110,25 @@ class _Kinds:
         C, D = h * a["r"], h * b["r"]
         curve_a, curve_b = h * h * a["c"], h * h * b["c"]
         span = 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + ca.fmax(ca.fabs(curve_a), ca.fabs(curve_b)) + tol
-        cannot = ca.logic_and(ca.sign(d) == ca.sign(e), ca.fmin(ca.fabs(d), ca.fabs(e)) > span + self.band * tol)
+        same = ca.sign(d) == ca.sign(e)
+        far = ca.logic_and(same, ca.fmin(ca.fabs(d), ca.fabs(e)) > span + self.band * tol)
+        floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol \
+            + 8.0 * tols[1] * (a["s"] + b["s"])
+        scale = ca.fabs(C) + ca.fabs(D) + ca.fabs(curve_a) + ca.fabs(curve_b)
+        off_value, off_rate = ca.fabs(d + C + 0.5 * curve_a - e), ca.fabs(C + curve_a - D)
+        one_parabola = ca.logic_and(
+            ca.logic_and(off_value <= 0.1 * scale + floor, off_rate <= 0.1 * scale + floor),
+            ca.fabs(curve_a - curve_b) <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b)) + floor)
+        side = ca.sign(d)
+        lowest = ca.fmin(_parabola_low(side * d, side * C, side * curve_a),
+                         _parabola_low(side * e, -side * D, side * curve_b))
+        # how far the relation may be from either parabola: what the ends show of it
+        cushion = 0.5 * ca.fabs(curve_b - curve_a) + off_value + off_rate + floor + self.band * tol
+        cannot = ca.logic_or(far, ca.logic_and(ca.logic_and(same, one_parabola), lowest > cushion))
         B = 3.0 * (e - d) - 2.0 * C - D
         A = 2.0 * (d - e) + C + D
         fit_a, fit_b = 2.0 * B, 6.0 * A + 2.0 * B
         mismatch = ca.fmax(ca.fabs(curve_a - fit_a), ca.fabs(curve_b - fit_b))
-        floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol \
-            + 8.0 * tols[1] * (a["s"] + b["s"])
         resolved = mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)) + floor
         return changed, cannot, resolved
 
@@ -165,6 +183,16 @@ class _Kinds:
         free = ca.logic_and(quintic, ca.logic_or(resolved, unreachable))
         uncertified = ca.logic_not(ca.logic_or(free, resolved))
         return changed, hidden, uncertified, ca.logic_not(free)
+
+
+def _parabola_low(p0, p1, p2):
+    """min over s in [0, 1] of p0 + p1 s + p2 s^2 / 2 (elementwise)."""
+    end = p0 + p1 + 0.5 * p2
+    safe = ca.if_else(p2 == 0, 1.0, p2)
+    vertex = -p1 / safe
+    inside = ca.logic_and(ca.logic_and(p2 > 0, vertex > 0), vertex < 1)
+    low = ca.fmin(p0, end)
+    return ca.if_else(inside, ca.fmin(low, p0 - 0.5 * p1 * p1 / safe), low)
 
 
 def tolerance(t: ca.SX, rate: ca.SX, scale: ca.SX, event_tol: ca.SX) -> ca.SX:
