@@ -84,7 +84,8 @@ class Run(Flows):
         self.time_limit = None if time_limit is None else float(time_limit)
         self.dense_output = bool(dense_output)
         self.event_tol = float(event_tol)
-        self.event_samples = max(0, int(event_samples))
+        # At least one interior point: a refinement must cut its interval.
+        self.event_samples = max(1, int(event_samples))
         horizon = resolution_horizon(float(rtol), float(atol)) if zeno_horizon is None else float(zeno_horizon)
         self.zeno = ZenoMonitor(max(3, int(zeno_window)), float(zeno_dwell), horizon, self.t0, self.tf)
         self.t_eval = None
