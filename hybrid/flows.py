@@ -47,16 +47,28 @@ class Flows:
             matrix[:, i] = min(columns, key=lambda column: float(np.abs(column).max()))
         return matrix
 
-    def solver_options(self, rt: ModeRuntime, t: float, rhs) -> dict:
-        options = dict(self.options)
+    def solver_options(self, rt: ModeRuntime, t: float) -> dict:
+        options = dict(rt.driver[1])
         if self.first_step is not None:
             # scipy rejects a first step longer than the span: after a jump near t_final the
             # span left is shorter than the step the user asked for at the start.
             options["first_step"] = min(self.first_step, self.tf - t)
-        if self.exact_jacobian and self.nc:
-            nc, z, counts = self.nc, self.z, self.counts
+        return options
+
+    def driver(self, rt: ModeRuntime) -> tuple:
+        """(flow, options) of a mode for the stepper, built once per mode and run."""
+        nc, z, counts = self.nc, self.z, self.counts
+        flow_eval = rt.flow
+
+        def rhs(time: float, y: np.ndarray) -> np.ndarray:
+            z[0] = time
+            z[1:1 + nc] = y
+            return flow_eval().copy()
+
+        options = dict(self.options)
+        if self.exact_jacobian and nc:
             if rt.jacobian is None:
-                rt.jacobian = Evaluator(rt.comp.flow_jacobian(self.mode), z)
+                rt.jacobian = Evaluator(rt.comp.flow_jacobian(rt.name), z)
             jacobian_eval = rt.jacobian
 
             def jac(time: float, y: np.ndarray) -> np.ndarray:
@@ -73,7 +85,7 @@ class Flows:
                 return self.difference_jacobian(rhs, time, y, matrix)
 
             options["jac"] = jac
-        return options
+        return rhs, options
 
     def flow(self, rt: ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None, start: np.ndarray):
         """Integrate from (t, x) until a guard becomes enabled, the invariant
@@ -83,11 +95,9 @@ class Flows:
         self.load(t, x)
         discrete = x[nc:].copy()
         flow_eval = rt.flow
-
-        def rhs(time: float, y: np.ndarray) -> np.ndarray:
-            z[0] = time
-            z[1:1 + nc] = y
-            return flow_eval().copy()
+        if rt.driver is None:
+            rt.driver = self.driver(rt)
+        rhs = rt.driver[0]
 
         y0 = x[:nc].copy()
         if nc == 0:
@@ -101,7 +111,7 @@ class Flows:
                 self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
         segment = Segment(j, self.mode, t, t, [t], [], discrete)
         self.rec.segments.append(segment)
-        options = self.solver_options(rt, t, rhs)
+        options = self.solver_options(rt, t)
         self.fold_counts()
         try:
             solver = self.method(rhs_used, t, y0, self.tf, **options)

@@ -55,6 +55,7 @@ class ModeRuntime:
             self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, rows))
         self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
         self.jacobian: Evaluator | None = None
+        self.driver: tuple | None = None  # (flow, stepper options), built by the run on first use
         self.kinds = RelationKinds([r.kind for r in info.relations], event_tol)
         self.ordered, self.ne, self.has_eq = self.kinds.ordered, self.kinds.ne, self.kinds.has_eq
         self.transitions = info.transitions
