@@ -227,7 +227,8 @@ def test_hidden_pair_without_interior_samples(with_equality):
     the truth changes of the ordered relations dropped when the mode has an eq/ne relation).
 
     x' = 1 from 0, guard (x - 1)**2 <= 0.01: true only on [0.9, 1.1], inside one solver step
-    and, with event_samples=0, between two scan points: only the hidden-pair probe finds it.
+    and, with event_samples=0 (which simulate raises to one interior point), between two scan
+    points: only the hidden-pair probe finds it.
     Closed form: the jump is at t = 0.9, on every method.  (With the mutants the crossing
     is missed: no jump, or the x == 2.5 one.)"""
     transitions = [Transition("m", "e", "(x - 1)**2 <= 0.01")]
@@ -319,7 +320,7 @@ def test_hidden_pair_of_an_event_without_interior_samples():
     ends replaced) and of the probe's event tracking.
 
     A record-only event 0.01 - (x - 1)**2 on x' = 1 from 0 crosses zero twice inside one
-    step, between the only two scan points (event_samples=0): up at exactly x = 0.9 and down
+    step, between two scan points (event_samples=0, raised to one interior point by simulate): up at exactly x = 0.9 and down
     at x = 1.1 (closed form), both recorded, on every method."""
     from hybrid import Event
 
@@ -338,8 +339,8 @@ def test_tangent_guard_without_interior_samples():
     (``t_star = left_t + s_star / (right_t - left_t)``: the probe off the fitted extremum).
 
     Guard (x - 1)**2 <= 0 on x' = 1 from 0 only touches: it holds at the single instant
-    t = 1 (closed form), inside one step and, with event_samples=0, between the two scan
-    points; the hidden-pair probe lands on the extremum and the jump is taken there, with
+    t = 1 (closed form), inside one step and, with event_samples=0 (raised to one interior
+    point), between two scan points; the hidden-pair probe lands on the extremum and the jump is taken there, with
     the state x = 1, on every method."""
     model = _automaton(["x"], [Mode("m", {"x": "1"}), Mode("e", {})], [Transition("m", "e", "(x - 1)**2 <= 0")],
                        x=0.0)
