@@ -56,8 +56,12 @@ print(time.perf_counter() - start)
 
 
 def measure(tree: Path, code: str) -> float:
+    """Seconds the child reports, or NaN when it fails (the baseline may crash where this
+    tree was fixed: Radau and BDF on one-state models before 5bde436's successor)."""
     env = {**os.environ, "PYTHONPATH": str(tree), "PYTHONWARNINGS": "ignore"}
-    out = subprocess.run([sys.executable, "-c", code], cwd=tree, env=env, capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", code], cwd=tree, env=env, capture_output=True, text=True)
+    if out.returncode != 0:
+        return float("nan")
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -79,7 +83,11 @@ def main() -> None:
                 rows = []
                 for _ in tqdm(range(args.rounds), desc=name, leave=False):
                     rows.append((measure(ROOT, code), measure(base, code)))
-                ours, theirs = statistics.median(r[0] for r in rows), statistics.median(r[1] for r in rows)
+                ours = statistics.median(r[0] for r in rows)
+                if any(r[1] != r[1] for r in rows):  # NaN: the baseline failed
+                    print(f"{name:40} {ours:12.3f} {'fails':>12} {'-':>7}", flush=True)
+                    continue
+                theirs = statistics.median(r[1] for r in rows)
                 ratio = statistics.median(r[0] / r[1] for r in rows)
                 print(f"{name:40} {ours:12.3f} {theirs:12.3f} {ratio:7.3f}", flush=True)
         finally:
