@@ -293,9 +293,6 @@ class Compiled:
             self._jacobians[mode] = ca.Function(f"flow_jacobian_{info.number}", [z], [ca.cse(ca.densify(jacobian))])
         return self._jacobians[mode]
 
-    def kinds(self, mode: str) -> list[str]:
-        return [r.kind for r in self.analysis.modes[mode].relations]
-
     def step_scan(self, mode: str, points: int) -> ca.Function:
         """The in-step scan of a mode's relations on ``points`` points (built on first use)."""
         key = (mode, points)

@@ -83,6 +83,30 @@ class _Kinds:
         blocks = self.blocks(R)
         return tolerance(t, blocks["r"], blocks["s"], event_tol)
 
+    def _ends(self, h, t_a, R_a, t_b, R_b, event_tol):
+        """What both interval tests start from: the ends' blocks, the truth change, the
+        tolerance, the end values measured from the truth's edge (d, e), and the end rates
+        and curvatures scaled to the interval (C, D; curve_a, curve_b, in units of s)."""
+        a, b = self.blocks(R_a), self.blocks(R_b)
+        tol_a, tol_b = self.tolerance(t_a, R_a, event_tol), self.tolerance(t_b, R_b, event_tol)
+        flip = self.truth(a["g"], tol_a) != self.truth(b["g"], tol_b)
+        changed = ca.logic_or(flip, self.band * (ca.sign(a["g"]) != ca.sign(b["g"])))
+        tol = ca.fmax(tol_a, tol_b)
+        edge = (self.le - self.lt) * tol
+        return (a, b, changed, tol, a["g"] - edge, b["g"] - edge, h * a["r"], h * b["r"],
+                h * h * a["c"], h * h * b["c"])
+
+    @staticmethod
+    def _cubic_curvature(d, e, C, D, curve_a, curve_b):
+        """The cubic Hermite fit p(s) = A s^3 + B s^2 + C s + d, and how far its second
+        derivatives at the ends are from the relation's (and their scale)."""
+        B = 3.0 * (e - d) - 2.0 * C - D
+        A = 2.0 * (d - e) + C + D
+        fit_a, fit_b = 2.0 * B, 6.0 * A + 2.0 * B
+        mismatch = ca.fmax(ca.fabs(curve_a - fit_a), ca.fabs(curve_b - fit_b))
+        size = ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)
+        return A, B, mismatch, size
+
     def reach(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
               tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
         """The per-step tests, on reduced states: (changed, cannot reach, resolved).  A
@@ -98,17 +122,7 @@ class _Kinds:
         would have to match five end conditions by coincidence.  ``resolved``: the
         cubic fit's second derivatives match the relation's (a hint for the scan,
         hybrid.locate)."""
-        a, b = self.blocks(R_a), self.blocks(R_b)
-        g_a, g_b = a["g"], b["g"]
-        event_tol = tols[0]
-        tol_a, tol_b = self.tolerance(t_a, R_a, event_tol), self.tolerance(t_b, R_b, event_tol)
-        flip = self.truth(g_a, tol_a) != self.truth(g_b, tol_b)
-        changed = ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
-        tol = ca.fmax(tol_a, tol_b)
-        edge = (self.le - self.lt) * tol
-        d, e = g_a - edge, g_b - edge
-        C, D = h * a["r"], h * b["r"]
-        curve_a, curve_b = h * h * a["c"], h * h * b["c"]
+        a, b, changed, tol, d, e, C, D, curve_a, curve_b = self._ends(h, t_a, R_a, t_b, R_b, tols[0])
         span = 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + ca.fmax(ca.fabs(curve_a), ca.fabs(curve_b)) + tol
         same = ca.sign(d) == ca.sign(e)
         far = ca.logic_and(same, ca.fmin(ca.fabs(d), ca.fabs(e)) > span + self.band * tol)
@@ -125,64 +139,37 @@ class _Kinds:
         # how far the relation may be from either parabola: what the ends show of it
         cushion = 0.5 * ca.fabs(curve_b - curve_a) + off_value + off_rate + floor + self.band * tol
         cannot = ca.logic_or(far, ca.logic_and(ca.logic_and(same, one_parabola), lowest > cushion))
-        B = 3.0 * (e - d) - 2.0 * C - D
-        A = 2.0 * (d - e) + C + D
-        fit_a, fit_b = 2.0 * B, 6.0 * A + 2.0 * B
-        mismatch = ca.fmax(ca.fabs(curve_a - fit_a), ca.fabs(curve_b - fit_b))
-        resolved = mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)) + floor
-        return changed, cannot, resolved
+        _, _, mismatch, size = self._cubic_curvature(d, e, C, D, curve_a, curve_b)
+        return changed, cannot, mismatch <= 0.1 * size + floor
 
     def tests(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
-              tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-        """(changed, hidden position, uncertified, not certified free) of every relation
-        over one interval.  On reduced states (the per-step check: no third derivative,
-        no noise) only the certification without resolvedness is meaningful."""
-        a, b = self.blocks(R_a), self.blocks(R_b)
-        full = "j" in a
-        g_a, r_a, c_a = a["g"], a["r"], a["c"]
-        g_b, r_b, c_b = b["g"], b["r"], b["c"]
-        event_tol = tols[0]
-        noise = a["n"] + b["n"] if full else tols[1] * (a["s"] + b["s"])
-        tol_a, tol_b = self.tolerance(t_a, R_a, event_tol), self.tolerance(t_b, R_b, event_tol)
-        flip = self.truth(g_a, tol_a) != self.truth(g_b, tol_b)
-        changed = ca.logic_or(flip, self.band * (ca.sign(g_a) != ca.sign(g_b)))
-        tol = ca.fmax(tol_a, tol_b)
-        edge = (self.le - self.lt) * tol
-        d, e = g_a - edge, g_b - edge
-        C, D = h * r_a, h * r_b
-        B = 3.0 * (e - d) - 2.0 * C - D
-        A = 2.0 * (d - e) + C + D
+              tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """(changed, hidden position, uncertified) of every relation over one scanned
+        interval (full relation states)."""
+        a, b, changed, tol, d, e, C, D, curve_a, curve_b = self._ends(h, t_a, R_a, t_b, R_b, tols[0])
+        A, B, mismatch, size = self._cubic_curvature(d, e, C, D, curve_a, curve_b)
         hidden, nearest = _extrema(A, B, C, d, e)
-        curve_a, curve_b = h * h * c_a, h * h * c_b
-        fit_a, fit_b = 2.0 * B, 6.0 * A + 2.0 * B
-        mismatch = ca.fmax(ca.fabs(curve_a - fit_a), ca.fabs(curve_b - fit_b))
         margin = mismatch / 16.0 + self.band * tol
         same_side = ca.sign(d) == ca.sign(e)
         # Resolved: the cubic's second and third derivatives are those of the relation at
         # both ends to 10 % (plus the rounding level of the fit's coefficients, where they are
-        # ~0, and g's own tolerance), so that its crossings (and hidden pairs) are the
-        # relation's.  Matching four derivatives at both ends makes aliasing (a relation
-        # oscillating between the ends yet matching them) a contrived coincidence.
-        # (values and slopes come from the solver, good to its rtol and atol: noise)
-        floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol + 8.0 * noise
-        resolved = mismatch <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)) + floor
-        if full:
-            jerk_a, jerk_b, fit_j = h * h * h * a["j"], h * h * h * b["j"], 6.0 * A
-            resolved = ca.logic_and(resolved, ca.fmax(ca.fabs(jerk_a - fit_j), ca.fabs(jerk_b - fit_j))
-                                    <= 0.1 * (ca.fabs(jerk_a) + ca.fabs(jerk_b) + 2.0 * ca.fabs(fit_j)) + floor)
+        # ~0, g's own tolerance, and the noise: values and slopes come from the solver, good
+        # to its rtol and atol), so that its crossings (and hidden pairs) are the relation's.
+        # Matching four derivatives at both ends makes aliasing (a relation oscillating
+        # between the ends yet matching them) a contrived coincidence.
+        floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol \
+            + 8.0 * (a["n"] + b["n"])
+        jerk_a, jerk_b, fit_j = h * h * h * a["j"], h * h * h * b["j"], 6.0 * A
+        resolved = ca.logic_and(mismatch <= 0.1 * size + floor,
+                                ca.fmax(ca.fabs(jerk_a - fit_j), ca.fabs(jerk_b - fit_j))
+                                <= 0.1 * (ca.fabs(jerk_a) + ca.fabs(jerk_b) + 2.0 * ca.fabs(fit_j)) + floor)
         # Certified crossing-free: the cubic keeps away from the boundary by more than the
         # quintic bound, for a resolved relation or one that could not reach the boundary
         # even moving at twice its larger end rate.
         unreachable = nearest > 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + margin
         quintic = ca.logic_and(ca.logic_and(same_side, hidden >= 1.0), nearest > margin)
-        if not full:
-            # Over a whole step, from its ends alone: only a relation that cannot reach the
-            # boundary is left out of the scan (a resolved-looking cubic may alias).
-            free = ca.logic_and(quintic, unreachable)
-            return changed, hidden, ca.logic_not(ca.logic_or(free, resolved)), ca.logic_not(free)
         free = ca.logic_and(quintic, ca.logic_or(resolved, unreachable))
-        uncertified = ca.logic_not(ca.logic_or(free, resolved))
-        return changed, hidden, uncertified, ca.logic_not(free)
+        return changed, hidden, ca.logic_not(ca.logic_or(free, resolved))
 
 
 def _parabola_low(p0, p1, p2):
@@ -289,7 +276,7 @@ class Conditions:
     def interval(self, t_a, R_a, t_b, R_b, tols):
         """The tests over one scanned interval (full states), and its status."""
         kinds, m = self.kinds, self.kinds.m
-        changed, hidden, uncertified, unfree = kinds.tests(t_b - t_a, t_a, R_a, t_b, R_b, tols)
+        changed, hidden, uncertified = kinds.tests(t_b - t_a, t_a, R_a, t_b, R_b, tols)
         event_tol = tols[0]
         moving = ca.logic_or(ca.logic_or(changed, hidden < 1.0), uncertified)
         status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, event_tol),

@@ -179,17 +179,14 @@ class RelationKinds:
         # le: g <= tol and lt: g < -tol, as one comparison against per-relation bounds.
         self.upper = np.where(self.le, np.nextafter(tol, np.inf), -tol)
 
-    def truth(self, g: np.ndarray, tol: np.ndarray | float | None = None) -> np.ndarray:
-        """Truth of each relation (last axis of g), with the tolerance given at construction
-        or ``tol`` (one per relation, as the simulator computes it at each point)."""
-        if tol is None:
-            if not self.has_eq:
-                return g < self.upper
-            tol = self.tol
-        out = np.where(self.le, g <= tol, g < -tol)
-        if self.has_eq:
-            size = np.abs(g)
-            out = np.where(self.eq, size <= tol, np.where(self.ne, size > tol, out))
+    def truth(self, g: np.ndarray) -> np.ndarray:
+        """Truth of each relation (last axis of g)."""
+        if not self.has_eq:
+            return g < self.upper
+        out = np.empty(np.shape(g), dtype=bool)
+        out[..., self.ordered] = g[..., self.ordered] < self.upper[self.ordered]
+        out[..., self.eq] = np.abs(g[..., self.eq]) <= self.tol
+        out[..., self.ne] = np.abs(g[..., self.ne]) > self.tol
         return out
 
 

@@ -185,7 +185,7 @@ class Flows:
                     self.not_finite_relations(rt, t_new, y_new, current, discrete)
                 if status[0]:
                     dense = solver.dense_output()
-                    event = self.scanner.step(rt, dense, t_prev, rt.prev[4:], y_prev, t_new, current, y_new, discrete,
+                    event = self.scanner.step(rt, dense, t_prev, y_prev, t_new, y_new, discrete,
                                               disarmed, resolved=not status[2])
                     t_event, y_event, disarmed, stop, enabled = event
                     if stop is not None:

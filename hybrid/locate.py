@@ -68,8 +68,7 @@ class Scanner:
     def __init__(self, run) -> None:
         self.run = run
 
-    def step(self, rt: ModeRuntime, dense, t_a: float, R_a: np.ndarray, y_a: np.ndarray, t_b: float,
-             R_b: np.ndarray, y_b: np.ndarray, discrete: np.ndarray, disarmed: int | None, resolved: bool = True):
+    def step(self, rt: ModeRuntime, dense, t_a: float, y_a: np.ndarray, t_b: float, y_b: np.ndarray, discrete: np.ndarray, disarmed: int | None, resolved: bool = True):
         """Returns (t, y, disarmed, stop, enabled) of what fires first in the step, or
         (None, None, disarmed, None, None) when nothing does; ``resolved``: no relation
         is uncertified over the whole step."""

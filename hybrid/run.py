@@ -18,8 +18,9 @@ from collections.abc import Mapping
 import numpy as np
 from scipy import integrate
 
-from .compile import Evaluator, TransitionInfo, compiled, parameter_vector
+from .compile import Evaluator, TransitionInfo, compiled, parameter_vector, relation_index
 from .errors import ModelError, SimulationError
+from .expr import relations
 from .locate import Scanner
 from .model import Automaton
 from .runtime import ModeRuntime, Recorder, choose, finite
@@ -87,7 +88,7 @@ class Run(Flows):
         # At least one interior point: a refinement must cut its interval.
         self.event_samples = max(1, int(event_samples))
         horizon = resolution_horizon(float(rtol), float(atol)) if zeno_horizon is None else float(zeno_horizon)
-        self.zeno = ZenoMonitor(max(3, int(zeno_window)), float(zeno_dwell), horizon, self.t0, self.tf)
+        self.zeno = ZenoMonitor(max(3, int(zeno_window)), float(zeno_dwell), horizon, self.t0, self.tf, self.sign)
         self.t_eval = None
         if t_eval is not None:
             te = np.asarray(t_eval, dtype=float).reshape(-1)
@@ -183,11 +184,12 @@ class Run(Flows):
         bad = ~np.isfinite(R[:len(R) - m].reshape(-1, m)).all(axis=0)
         k = int(np.flatnonzero(bad)[0]) if bad.any() else 0
         relation = rt.info.relations[k]
+        index = relation_index(rt.info)  # the positions the compiled functions gave the atoms
         owners = [f"the guard of transition '{tr.name}'" for tr in rt.transitions
-                  if any(r is relation or r.text == relation.text for r in _atoms(tr.guard))]
+                  if any(index.get(id(r)) == k for r in relations(tr.guard))]
         if k in rt.events:
             owners.append("an event")
-        if rt.info.invariant is not None and any(r.text == relation.text for r in _atoms(rt.info.invariant)):
+        if rt.info.invariant is not None and any(index.get(id(r)) == k for r in relations(rt.info.invariant)):
             owners.append(f"the invariant of mode '{rt.name}'")
         what = " and ".join(owners) or f"a relation of mode '{rt.name}'"
         raise self.fail(f"{what} is not finite (relation '{relation.text}', in mode '{rt.name}')", t,
@@ -314,8 +316,7 @@ class Run(Flows):
                 self.rec.add(t, j, self.mode, x)
                 zeno = self.zeno.jump(t)
                 if zeno is not None:
-                    return self.trajectory("zeno", zeno[1].replace(f"{zeno[0]:.10g}", f"{self.real(zeno[0]):.10g}"),
-                                           zeno_time=zeno[0])
+                    return self.trajectory("zeno", zeno[1], zeno_time=zeno[0])
                 if len(self.rec.jumps) >= self.max_jumps:
                     return self.trajectory("max_jumps", f"max_jumps = {self.max_jumps} reached at "
                                            f"t = {self.real(t):.10g}")
@@ -358,12 +359,6 @@ class Run(Flows):
             post[self.nc:] = rounded
         self.rec.jumps.append(Jump(float(t), j, tr.source, tr.target, tr.name, self.rec.named(x), self.rec.named(post)))
         return post
-
-
-def _atoms(condition):
-    from .expr import relations
-
-    return relations(condition)
 
 
 def _mirrored(seg: Segment) -> Segment:

@@ -25,9 +25,12 @@ class ZenoMonitor:
     """Fed the time of every jump; says when the recent jumps look Zeno.  Plain
     floats: it runs after every jump, on a handful of numbers."""
 
-    def __init__(self, window: int, dwell: float, horizon: float, t0: float, t_final: float) -> None:
+    def __init__(self, window: int, dwell: float, horizon: float, t0: float, t_final: float,
+                 sign: float = 1.0) -> None:
+        # Times are in the direction of integration (tau = -t in a backward run: sign -1);
+        # messages give them as the user reads them.
         self.window, self.dwell_limit, self.horizon = window, dwell, horizon
-        self.t0, self.t_final = t0, t_final
+        self.t0, self.t_final, self.sign = t0, t_final, sign
         self.dwells: deque[float] = deque(maxlen=window)
         self.last: float | None = None
 
@@ -53,7 +56,7 @@ class ZenoMonitor:
             if estimate > self.t_final:
                 return None  # an accumulation point after t_final is not reached by the run
             return estimate, (f"{self.window} jumps less than {self.dwell_limit:g} apart: Zeno behaviour or "
-                              f"chattering on a guard, accumulation estimated at t = {estimate:.10g}")
+                              f"chattering on a guard, accumulation estimated at t = {self.sign * estimate:.10g}")
         if min(d) <= 0:
             return None
         ratios = [b / a for a, b in zip(d, d[1:])]
@@ -65,5 +68,5 @@ class ZenoMonitor:
             estimate = t + remaining
             if remaining < self.horizon * scale and estimate <= self.t_final:
                 return estimate, (f"jump intervals shrink geometrically (ratio {r:.6g}): Zeno behaviour, "
-                                  f"accumulation estimated at t = {estimate:.10g}")
+                                  f"accumulation estimated at t = {self.sign * estimate:.10g}")
         return None

@@ -81,8 +81,8 @@ def test_draining_tank_with_an_infinite_jacobian_matches_the_closed_form(method)
     assert np.max(np.abs(traj.x[:, 0] - exact)) < 1e-7
     if method in ("Radau", "BDF"):
         assert traj.stats["jacobian_fallbacks"] >= 1  # said so, in the statistics
-    else:
-        assert traj.stats["jacobian_fallbacks"] == 0 or method == "LSODA"
+    elif method != "LSODA":  # LSODA uses a Jacobian only while it is in its stiff mode
+        assert traj.stats["jacobian_fallbacks"] == 0  # explicit methods never ask for one
 
 
 def test_every_non_finite_message_names_its_function():
