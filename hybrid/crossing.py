@@ -29,7 +29,7 @@ Between two points a and b, h apart, a relation is tested three ways:
   uncertified is scanned at more points (hybrid.locate), where the bound
   shrinks like h^4, until it is certified or reaches the resolution limit.
 
-* ``step_check(z, prev) -> (cur, [status, total, uncertain])``: ``cur`` is R at the
+* ``step_check(z, prev) -> (cur, [status, total, uncertain, direct])``: ``cur`` is R at the
   step end ``z``, ``prev = [t_a, event_tol, rtol, atol, R_a]`` at the step start;
   ``total`` the sum of ``cur`` and of the continuous states (finite exactly
   when all of them are, barring overflow).  ``status`` is 1 when some guard
@@ -37,7 +37,8 @@ Between two points a and b, h apart, a relation is tested three ways:
   tests (three-valued evaluation of the conditions), where over a whole step
   only certification counts (a relation merely *resolved* may still alias);
   0 means the step needs no closer look; ``uncertain`` is 1 when some relation is uncertified over
-  the whole step.
+  the whole step; ``direct`` is 1 when every relation that may move is an inequality crossing
+  its boundary exactly once (located on the whole step, without a scan).
 * ``step_scan(Z, [event_tol, rtol, atol]) -> (R, changed, hidden, uncertified, status)`` on
   P points (columns of Z): R at every point, and per interval and relation
   the three tests (``hidden`` as the position s in (0, 1) of the extremum, 2
@@ -109,38 +110,57 @@ class _Kinds:
 
     def reach(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
               tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-        """The per-step tests, on reduced states: (changed, cannot reach, resolved).  A
+        """The per-step tests, on reduced states: (changed, cannot reach, resolved, once).  A
         relation *cannot reach* its boundary within the step when, at both ends, it is
         farther from it than twice its rate and once its curvature could carry it
         (``2 h |r| + h^2 |c|``, the larger end values): a Taylor bound that no cubic
         fitting is needed for, and that is not fooled by a relation lying flat at both
         ends of a long step (the curvature term); or when the step's ends are those of
         one parabola (the second-order expansion from the start predicts the end's value
-        and rate, and the curvature is the same at both ends, each to 10 %) and that
-        parabola stays on the relation's side over the step: exact for relations
+        and rate, and the curvature is the same at both ends, each to 10 %) and, over each
+        half of the step, the parabola of the nearer end stays on the relation's side by
+        more than the mismatch the ends show (none at the end itself): exact for relations
         quadratic in t along the flow (the bouncing ball), and an aliasing relation
         would have to match five end conditions by coincidence.  ``resolved``: the
         cubic fit's second derivatives match the relation's (a hint for the scan,
-        hybrid.locate)."""
+        hybrid.locate).  ``once``: an inequality that crosses its boundary exactly once
+        within the step (the flip can be located on the whole step, without a scan)."""
         a, b, changed, tol, d, e, C, D, curve_a, curve_b = self._ends(h, t_a, R_a, t_b, R_b, tols[0])
         span = 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + ca.fmax(ca.fabs(curve_a), ca.fabs(curve_b)) + tol
         same = ca.sign(d) == ca.sign(e)
         far = ca.logic_and(same, ca.fmin(ca.fabs(d), ca.fabs(e)) > span + self.band * tol)
         floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol \
             + 8.0 * tols[1] * (a["s"] + b["s"])
-        scale = ca.fabs(C) + ca.fabs(D) + ca.fabs(curve_a) + ca.fabs(curve_b)
         off_value, off_rate = ca.fabs(d + C + 0.5 * curve_a - e), ca.fabs(C + curve_a - D)
+        # Each prediction to 10 % of what it predicts (the end's value, the end's rate), not of
+        # the terms it sums: where the rate and curvature terms nearly cancel (a relation
+        # oscillating several times within the step, its ends at matching phases) a tolerance
+        # on the terms would accept any end value.
         one_parabola = ca.logic_and(
-            ca.logic_and(off_value <= 0.1 * scale + floor, off_rate <= 0.1 * scale + floor),
+            ca.logic_and(off_value <= 0.1 * (ca.fabs(d) + ca.fabs(e)) + floor,
+                         off_rate <= 0.1 * (ca.fabs(C) + ca.fabs(D)) + floor),
             ca.fabs(curve_a - curve_b) <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b)) + floor)
         side = ca.sign(d)
-        lowest = ca.fmin(_parabola_low(side * d, side * C, side * curve_a),
-                         _parabola_low(side * e, -side * D, side * curve_b))
-        # how far the relation may be from either parabola: what the ends show of it
+        # How far the relation may be from the parabola of the nearer end: what the ends show
+        # of the mismatch, growing linearly from none at that end (the relation's own value
+        # there) to all of it in the middle of the step.  Each parabola covers its half; a
+        # uniform cushion over the whole step would leave unproved every step that starts on a
+        # boundary (the first step after a jump), however fast it moves away.
         cushion = 0.5 * ca.fabs(curve_b - curve_a) + off_value + off_rate + floor + self.band * tol
-        cannot = ca.logic_or(far, ca.logic_and(ca.logic_and(same, one_parabola), lowest > cushion))
+        lowest = ca.fmin(_parabola_low(side * d, 0.5 * (side * C - 2.0 * cushion), 0.25 * side * curve_a),
+                         _parabola_low(side * e, 0.5 * (-side * D - 2.0 * cushion), 0.25 * side * curve_b))
+        cannot = ca.logic_or(far, ca.logic_and(ca.logic_and(same, one_parabola), lowest > 0.0))
+        # Crosses exactly once: an inequality whose ends are those of one parabola on either
+        # side of its boundary, moving towards the far side at both ends faster than the
+        # mismatch could turn it (a parabola with ends of opposite signs has one root between
+        # them; monotone, the relation near it has one too).
+        towards = ca.sign(e - d)
+        once = ca.logic_and(ca.logic_and(one_parabola, ca.sign(d) * ca.sign(e) < 0),
+                            ca.logic_and(ca.logic_and(ca.sign(C) == towards, ca.sign(D) == towards),
+                                         ca.fmin(ca.fabs(C), ca.fabs(D)) > 4.0 * cushion))
+        once = ca.logic_and(once, self.le + self.lt)
         _, _, mismatch, size = self._cubic_curvature(d, e, C, D, curve_a, curve_b)
-        return changed, cannot, mismatch <= 0.1 * size + floor
+        return changed, cannot, mismatch <= 0.1 * size + floor, once
 
     def tests(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
               tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
@@ -264,14 +284,16 @@ class Conditions:
         return status
 
     def step(self, t_a, R_a, t_b, R_b, tols):
-        """(status, uncertain) of a whole solver step, from its ends (reduced states):
-        a relation counts as possibly moving unless it cannot reach its boundary."""
+        """(status, uncertain, direct) of a whole solver step, from its ends (reduced
+        states): a relation counts as possibly moving unless it cannot reach its boundary;
+        ``direct`` when every relation that may move crosses exactly once."""
         kinds, m = self.kinds, self.kinds.m
-        changed, cannot, resolved = kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
+        changed, cannot, resolved, once = kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
         moving = ca.logic_or(changed, ca.logic_not(cannot))
         status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, tols[0]),
                              kinds.tolerance(t_b, R_b, tols[0]), moving)
-        return status, ca.mmax(ca.logic_not(resolved))
+        direct = ca.logic_and(ca.mmax(once), ca.mmin(ca.logic_or(once, ca.logic_not(moving))))
+        return status, ca.mmax(ca.logic_not(resolved)), direct
 
     def interval(self, t_a, R_a, t_b, R_b, tols):
         """The tests over one scanned interval (full states), and its status."""
@@ -291,11 +313,11 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     prev = ca.SX.sym("prev", 4 + 5 * m)
     t_a, tols, R_a = prev[0], prev[1:4], prev[4:]
     cur = state(z, tols)
-    status, uncertain = conditions.step(t_a, R_a, z[0], cur, tols)
+    status, uncertain, direct = conditions.step(t_a, R_a, z[0], cur, tols)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
-    outputs = ca.cse([cur, ca.vertcat(status, total, uncertain)])
+    outputs = ca.cse([cur, ca.vertcat(status, total, uncertain, direct)])
     return ca.Function("step_check", [z, prev], outputs)
 
 

@@ -185,8 +185,14 @@ class Flows:
                     self.not_finite_relations(rt, t_new, y_new, current, discrete)
                 if status[0]:
                     dense = solver.dense_output()
-                    event = self.scanner.step(rt, dense, t_prev, y_prev, t_new, y_new, discrete,
-                                              disarmed, resolved=not status[2])
+                    if status[3]:
+                        counts["direct_steps"] += 1
+                        event = self.scanner.direct(rt, dense, t_prev, y_prev, t_new, y_new, rt.prev[4:],
+                                                    current, discrete, disarmed)
+                    else:
+                        counts["scanned_steps"] += 1
+                        event = self.scanner.step(rt, dense, t_prev, y_prev, t_new, y_new, discrete,
+                                                  disarmed, resolved=not status[2])
                     t_event, y_event, disarmed, stop, enabled = event
                     if stop is not None:
                         x_event = np.concatenate([y_event, discrete])

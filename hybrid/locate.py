@@ -61,6 +61,29 @@ def far_side(f: Callable[[float], float], root: float, t_end: float, side: float
     return t_end
 
 
+def first_far(f: Callable[[float], float], far: float, near: float, side: float) -> float:
+    """``far`` (where ``f`` has the sign ``side``, or is zero) moved back to the first such
+    float after ``near``: brentq stops within ``xtol + 4 eps |t|`` of the root, up to ten ulps
+    of it where the bracket's ends are larger than the root (small times).  One evaluation
+    when ``far`` is already there."""
+    def beyond(time: float) -> bool:
+        value = f(time)
+        return value == 0.0 or np.sign(value) == side
+
+    probe = float(np.nextafter(far, near))
+    if probe <= near or not beyond(probe) or beyond(near):
+        return far
+    hi = probe
+    while True:
+        middle = 0.5 * (near + hi)
+        if middle <= near or middle >= hi:
+            return hi
+        if beyond(middle):
+            hi = middle
+        else:
+            near = middle
+
+
 class Scanner:
     """Scans a flagged step for the run ``run`` (which supplies the state buffer,
     relation evaluation, failures and event recording)."""
@@ -79,6 +102,22 @@ class Scanner:
             return found
         return None, None, disarmed, None, None
 
+    def direct(self, rt: ModeRuntime, dense, t_a: float, y_a: np.ndarray, t_b: float, y_b: np.ndarray,
+               R_a: np.ndarray, R_b: np.ndarray, discrete: np.ndarray, disarmed: int | None):
+        """A step whose every moving relation crosses exactly once (``step_check``'s
+        ``direct``): its flips are located on the whole step, with the ends' (reduced)
+        relation states, as a scan would locate them on the one sub-interval holding them."""
+        truth_b = rt.truth(t_b, R_b)
+        flips = rt.changes(R_a, R_b, rt.truth(t_a, R_a), truth_b)
+        found, disarmed = self.bracket(rt, scalar_interpolant(dense), t_a, t_b, y_a, y_b, R_a.copy(), R_b.copy(),
+                                       flips, discrete, disarmed)
+        if found is not None:
+            return found
+        disarmed = rt.still_held(disarmed, truth_b)
+        if rt.events:
+            self.run.track_events(rt, R_b)
+        return None, None, disarmed, None, None
+
     def interval(self, rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit, resolved):
         run, nc = self.run, self.run.nc
         Z = rt.Z  # its discrete and parameter columns are set when the flow starts
@@ -90,6 +129,7 @@ class Scanner:
         if rt.samples:
             Z[1:-1, 1:1 + nc] = np.asarray(dense(ts[1:-1])).reshape(-1, rt.samples)[:nc].T
         rt.scan()
+        run.counts["scans"] += 1
         R, changed, hidden, uncertified, status = rt.scan_views
         Y = Z[:, 1:1 + nc]
         if not finite(R):
@@ -223,6 +263,7 @@ class Scanner:
 
             root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=4 * EPS)
             root = far_side(f, root, t_b, side_b)
+            root = first_far(f, root, max(t_a, root - xtol - 8.0 * EPS * abs(root)), side_b)
             crossings.append((root, k, side_b))
             found[k] = root
         crossings.sort()

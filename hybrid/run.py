@@ -116,8 +116,11 @@ class Run(Flows):
         self.progress = None
         # Solver work, as solve_ivp reports it: the flows finished so far, plus the running one.
         # jacobian_fallbacks: evaluations at which the exact Jacobian was not finite and a
-        # difference quotient was used instead.
-        self.counts = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0, "jacobian_fallbacks": 0}
+        # difference quotient was used instead; scanned_steps: steps the per-step check flagged
+        # and the scanner sampled; scans: the scanner's compiled calls (refinements included);
+        # direct_steps: flagged steps located without a scan (every moving relation crosses once).
+        self.counts = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0, "jacobian_fallbacks": 0,
+                       "scanned_steps": 0, "scans": 0, "direct_steps": 0}
         self.active = None
         self.signs: dict[str, np.ndarray] = {}
         self.event_counts: dict[str, int] = {}

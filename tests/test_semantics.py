@@ -143,6 +143,33 @@ def test_oscillating_guards_lose_no_crossing_on_any_method(wave, variable):
         assert np.max(np.abs(times - exact), initial=0.0) < 1e-11 * max(1.0, 6.0 * omega) / omega, method
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_only_the_steps_holding_a_jump_are_looked_at(method):
+    """The per-step check proves every other step crossing-free, including the first step
+    after each impact, which starts on the invariant's and the guard's boundary and moves
+    away from it (its relations are parabolas in t): one flagged step per jump, the fewest
+    there can be, and no refinement.  A flagged step whose moving relations each cross once
+    (the ball falling through the floor) is located without a scan.  With a uniform cushion over the whole step the ball took two
+    scans per bounce."""
+    ball = bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0))
+
+    def looked_at(traj):
+        stats = traj.stats
+        assert stats["scans"] == stats["scanned_steps"], stats
+        return stats["scanned_steps"] + stats["direct_steps"]
+
+    traj = hybrid.simulate(ball, 100.0, method=method, rtol=1e-9, atol=1e-12, max_jumps=40)
+    np.testing.assert_allclose([jp.t for jp in traj.jumps], bouncing_ball.impact_times(ball, 40), rtol=0, atol=1e-7)
+    assert looked_at(traj) == 40 and traj.stats["direct_steps"] >= 8, traj.stats
+    # default tolerances: the Zeno monitor ends the run after the resolvable impacts
+    traj = hybrid.simulate(ball, 100.0, method=method)
+    assert len(traj.jumps) >= 15 and traj.termination == "zeno"
+    assert looked_at(traj) == len(traj.jumps), traj.stats
+    therm = thermostat.build()
+    traj = hybrid.simulate(therm, 1000.0, method=method)
+    assert looked_at(traj) == len(traj.jumps) == 247, traj.stats
+
+
 # ------------------------------------------------------------- 6. Zeno after t_final
 @pytest.mark.parametrize("method", ["RK45", "DOP853", "LSODA"])
 def test_no_zeno_cut_for_an_accumulation_point_after_t_final(method):
