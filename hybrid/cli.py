@@ -12,6 +12,7 @@ import tomllib
 from pathlib import Path
 
 import hybrid
+from hybrid.campaign import CampaignInterrupted
 
 EXAMPLES = {
     "navigate": """examples:
@@ -143,7 +144,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.workers is not None and args.scheduler is not None:
         raise hybrid.ModelError("give --workers or --scheduler, not both")
     rows = campaign(args.runs, args.obstacles, args.seed, args.workers, not args.no_safety, args.t_final,
-                    out=args.out, scheduler=args.scheduler, moving=args.moving, compare=args.compare)
+                    out=args.out, scheduler=args.scheduler, moving=args.moving, compare=args.compare,
+                    force=args.force)
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
                                        "safety": not args.no_safety, "moving": args.moving, "compare": args.compare},
                       LABELS[args.compare]))
@@ -236,7 +238,10 @@ def parser() -> argparse.ArgumentParser:
                       help="adaptive: with/without AF (default); planned: planned vs reactive; perceived: "
                            "perceived vs known obstacles (both with AF)")
     camp.add_argument("--t-final", type=float, default=200.0)
-    camp.add_argument("--out", default="results/study", help="output directory")
+    camp.add_argument("--out", default="results/study",
+                      help="output directory: resumable; refused if started with other parameters")
+    camp.add_argument("--force", action="store_true",
+                      help="start afresh in an output directory started with other parameters")
     camp.set_defaults(run=cmd_campaign)
 
     figs = sub.add_parser("figures", help="regenerate every figure of the docs",
@@ -283,12 +288,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.run(args)
+    except KeyboardInterrupt:
+        print("hybrid: interrupted", file=sys.stderr)
+        return 130
     except (hybrid.ModelError, hybrid.SimulationError, OSError, KeyError) as exc:
         if args.verbose:
             raise
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"hybrid: error: {message}", file=sys.stderr)
-        return 2
+        # Ctrl-C in a campaign: the finished runs are kept, and the shell sees an interrupt.
+        return 130 if isinstance(exc, CampaignInterrupted) else 2
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ library reads TOML but cannot write it).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import tomllib
 from pathlib import Path
@@ -61,3 +62,17 @@ def dump(automaton: Automaton, path: str | Path) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
+
+
+def fingerprint(automaton: Automaton) -> str:
+    """A SHA-256 of the automaton's model-file data (sorted keys): equal for automata that
+    dump to the same file, different as soon as a mode, flow, guard, reset, parameter or
+    initial value differs.  Campaign folders record it (hybrid.campaign).
+
+    >>> import hybrid
+    >>> from models import thermostat
+    >>> fingerprint(thermostat.build()) == fingerprint(thermostat.build())
+    True
+    """
+    text = json.dumps(automaton.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()

@@ -14,15 +14,18 @@ import argparse
 import csv
 import json
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from functools import partial
+from io import StringIO
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
+
+import hybrid
+from hybrid.campaign import atomic_write, run_campaign
 
 from ..plotting import save_figure
+from .model import build
 from .run import run
 from .scenario import random_scenario
 
@@ -61,94 +64,73 @@ def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: 
     return rows
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    # Write next to the target, then rename: a kill leaves the old file or the new one, never half.
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+def _pair(k: int, seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float,
+          compare: str) -> list[dict[str, Any]]:
+    """Run k of a campaign: the environment of seed ``seed + k``."""
+    rows = run_pair(seed + k, n_obstacles, safety, t_final, moving, compare)
+    for row in rows:
+        row["run"] = k
+    return rows
 
 
-def _load_finished(runs_dir: Path | None, n_runs: int) -> dict[int, list[dict[str, Any]]]:
-    done: dict[int, list[dict[str, Any]]] = {}
-    if runs_dir is None or not runs_dir.exists():
-        return done
-    for path in runs_dir.glob("run_*.json"):
-        k = int(path.stem.split("_")[1])
-        if k < n_runs:
-            done[k] = json.loads(path.read_text())
-    return done
+def structure(n_obstacles: int, seed: int, safety: bool, moving: float) -> str:
+    """The fingerprint of the automaton of the campaign's first environment, with the
+    adaptive function: it changes when the model does, so a campaign folder is never
+    resumed with runs of another model."""
+    scenario = random_scenario(n_obstacles, seed, moving=moving)
+    return hybrid.fingerprint(build(scenario, adaptive=True, safety=safety))
 
 
 def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | None = None, safety: bool = True,
              t_final: float = 200.0, out: str | Path | None = None, progress: bool = True,
              scheduler: str | Any | None = None, moving: float = 0.0,
-             compare: str = "adaptive") -> list[dict[str, Any]]:
+             compare: str = "adaptive", force: bool = False) -> list[dict[str, Any]]:
     """Run k uses the environment of seed ``seed + k``.  Rows come back sorted by
     (run, adaptive), so the result does not depend on ``workers`` (default: all cores) or
-    on the scheduler.  With ``out`` (a directory), every finished environment is written
-    atomically to ``out/runs/run_<k>.json`` as it finishes, a rerun skips the environments
-    already there (an interrupted campaign resumes), and ``out/runs.csv`` is written at the
-    end.  ``scheduler``: the address of a Dask distributed scheduler (or a ``Client``) to run
-    on instead of the local process pool.  ``moving``: the share of moving obstacles
+    on the scheduler.  With ``out`` (a directory), the campaign is kept there
+    (:func:`hybrid.campaign.run_campaign`: a manifest of these parameters and of the model's
+    fingerprint, one checksummed file per environment written as it finishes, a lock), a
+    rerun computes only the environments missing (an interrupted campaign resumes), a rerun
+    with other parameters is refused unless ``force``, and ``out/runs.csv`` is written at
+    the end.  ``scheduler``: the address of a Dask distributed scheduler (or a ``Client``)
+    to run on instead of the local process pool.  ``moving``: the share of moving obstacles
     (``random_scenario(..., moving=...)``).  ``compare``: ``"adaptive"`` (with / without the
-    adaptive function) or ``"planned"`` (the planned mode against the reactive one)."""
+    adaptive function), ``"planned"`` (the planned mode against the reactive one) or
+    ``"perceived"``."""
     if compare not in LABELS:
-        raise ValueError(f"campaign: compare is one of {', '.join(LABELS)}")
-    workers = workers or os.cpu_count() or 1
-    runs_dir = Path(out) / "runs" if out is not None else None
-    if runs_dir is not None:
-        runs_dir.mkdir(parents=True, exist_ok=True)
-    pairs = _load_finished(runs_dir, n_runs)
-    todo = [k for k in range(n_runs) if k not in pairs]
-    bar = tqdm(total=n_runs, initial=n_runs - len(todo), unit="env", disable=not progress,
-               desc=f"{n_obstacles} obstacles, safety {'on' if safety else 'off'}")
-
-    def finished(k: int, pair: list[dict[str, Any]]) -> None:
-        for row in pair:
-            row["run"] = k
-        pairs[k] = pair
-        if runs_dir is not None:
-            _atomic_write(runs_dir / f"run_{k:05d}.json", json.dumps(pair))
-        bar.update(1)
-
-    try:
-        if not todo:
-            pass
-        elif scheduler is not None:
-            from dask.distributed import Client, as_completed as dask_completed
-
-            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
-            try:
-                futures = client.map(run_pair, [seed + k for k in todo], n_obstacles=n_obstacles, safety=safety,
-                                     t_final=t_final, moving=moving, compare=compare, pure=False)
-                index = {f.key: k for f, k in zip(futures, todo)}
-                for future in dask_completed(futures):
-                    finished(index[future.key], future.result())
-            finally:
-                if not isinstance(scheduler, Client):
-                    client.close()
-        elif workers == 1:
-            for k in todo:
-                finished(k, run_pair(seed + k, n_obstacles, safety, t_final, moving, compare))
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(run_pair, seed + k, n_obstacles, safety, t_final, moving, compare): k
-                           for k in todo}
-                for future in as_completed(futures):
-                    finished(futures[future], future.result())
-    finally:
-        bar.close()
-    rows = [row for k in sorted(pairs) for row in pairs[k]]
+        raise hybrid.ModelError(f"campaign: compare is one of {', '.join(LABELS)}, not {compare!r}")
+    for name, value in (("n_obstacles", n_obstacles), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise hybrid.ModelError(f"campaign: {name} must be a non-negative integer, not {value!r}")
+    if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
+        raise hybrid.ModelError(f"campaign: t_final must be a positive number, not {t_final!r}")
+    if not (isinstance(moving, (int, float)) and 0.0 <= moving <= 1.0):
+        raise hybrid.ModelError(f"campaign: moving is a share between 0 and 1, not {moving!r}")
+    parameters = {"study": "navigation", "n_obstacles": n_obstacles, "seed": seed, "safety": bool(safety),
+                  "t_final": float(t_final), "moving": float(moving), "compare": compare}
+    if out is not None:
+        parameters["model"] = structure(n_obstacles, seed, safety, moving)
+    task = partial(_pair, seed=seed, n_obstacles=n_obstacles, safety=safety, t_final=t_final, moving=moving,
+                   compare=compare)
+    pairs = run_campaign(task, n_runs, parameters=parameters, out=out, workers=workers, scheduler=scheduler,
+                         progress=progress, force=force,
+                         desc=f"{n_obstacles} obstacles, safety {'on' if safety else 'off'}")
+    rows = [row for pair in pairs for row in pair]
     rows.sort(key=lambda r: (r["run"], not variant(r)))
     if out is not None:
-        from io import StringIO
-
         buffer = StringIO()
         writer = csv.DictWriter(buffer, fieldnames=FIELDS)
         writer.writeheader()
         writer.writerows(rows)
         _atomic_write(Path(out) / "runs.csv", buffer.getvalue())
     return rows
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    try:
+        atomic_write(path, text)
+    except OSError as exc:
+        raise hybrid.ModelError(f"campaign: cannot write {path}: {exc.strerror or exc}") from None
 
 
 def _mean_ci(values: np.ndarray) -> tuple[float, float, float]:
@@ -300,10 +282,14 @@ def main(argv: list[str] | None = None) -> None:
                         help="adaptive: with/without AF; planned: planned vs reactive; perceived: perceived vs known "
                              "obstacles (the last two with AF)")
     parser.add_argument("--out", default="results/study", help="output directory (resumable)")
+    parser.add_argument("--force", action="store_true", help="start afresh in a folder started with other parameters")
     args = parser.parse_args(argv)
     safety = not args.no_safety
-    rows = campaign(args.runs, args.obstacles, args.seed, args.workers, safety, args.t_final, out=args.out,
-                    scheduler=args.scheduler, moving=args.moving, compare=args.compare)
+    try:
+        rows = campaign(args.runs, args.obstacles, args.seed, args.workers, safety, args.t_final, out=args.out,
+                        scheduler=args.scheduler, moving=args.moving, compare=args.compare, force=args.force)
+    except hybrid.ModelError as exc:
+        raise SystemExit(f"error: {exc}") from None
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
                                        "safety": safety, "moving": args.moving, "compare": args.compare},
                       LABELS[args.compare]))
