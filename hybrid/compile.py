@@ -243,6 +243,7 @@ class Compiled:
         # whose crossings are therefore the same and are located once.
         self.negated: dict[str, dict[int, int]] = {}
         self._scans: dict[tuple[str, int], ca.Function] = {}
+        self._directs: dict[str, ca.Function] = {}
         self._jacobians: dict[str, ca.Function] = {}
         self.outputs: dict[str, ca.Function] = {}
         n_c = analysis.n_continuous
@@ -292,6 +293,12 @@ class Compiled:
             jacobian = ca.jacobian(info.flow, z[1:1 + n_c]) if n_c else ca.SX(0, 0)
             self._jacobians[mode] = ca.Function(f"flow_jacobian_{info.number}", [z], [ca.cse(ca.densify(jacobian))])
         return self._jacobians[mode]
+
+    def step_direct(self, mode: str) -> ca.Function:
+        """Whether a flagged step's moving relations each cross once (built on first use)."""
+        if mode not in self._directs:
+            self._directs[mode] = crossing.step_direct(self.condition_sets[mode])
+        return self._directs[mode]
 
     def step_scan(self, mode: str, points: int) -> ca.Function:
         """The in-step scan of a mode's relations on ``points`` points (built on first use)."""

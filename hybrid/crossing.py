@@ -29,7 +29,7 @@ Between two points a and b, h apart, a relation is tested three ways:
   uncertified is scanned at more points (hybrid.locate), where the bound
   shrinks like h^4, until it is certified or reaches the resolution limit.
 
-* ``step_check(z, prev) -> (cur, [status, total, uncertain, direct])``: ``cur`` is R at the
+* ``step_check(z, prev) -> (cur, [status, total, uncertain])``: ``cur`` is R at the
   step end ``z``, ``prev = [t_a, event_tol, rtol, atol, R_a]`` at the step start;
   ``total`` the sum of ``cur`` and of the continuous states (finite exactly
   when all of them are, barring overflow).  ``status`` is 1 when some guard
@@ -37,8 +37,9 @@ Between two points a and b, h apart, a relation is tested three ways:
   tests (three-valued evaluation of the conditions), where over a whole step
   only certification counts (a relation merely *resolved* may still alias);
   0 means the step needs no closer look; ``uncertain`` is 1 when some relation is uncertified over
-  the whole step; ``direct`` is 1 when every relation that may move is an inequality crossing
-  its boundary exactly once (located on the whole step, without a scan).
+  the whole step.  ``step_direct`` (on flagged steps only) is 1 when every relation that may
+  move is an inequality crossing its boundary exactly once (located on the whole step, without
+  a scan).
 * ``step_scan(Z, [event_tol, rtol, atol]) -> (R, changed, hidden, uncertified, status)`` on
   P points (columns of Z): R at every point, and per interval and relation
   the three tests (``hidden`` as the position s in (0, 1) of the extremum, 2
@@ -284,16 +285,21 @@ class Conditions:
         return status
 
     def step(self, t_a, R_a, t_b, R_b, tols):
-        """(status, uncertain, direct) of a whole solver step, from its ends (reduced
-        states): a relation counts as possibly moving unless it cannot reach its boundary;
-        ``direct`` when every relation that may move crosses exactly once."""
+        """(status, uncertain) of a whole solver step, from its ends (reduced states): a
+        relation counts as possibly moving unless it cannot reach its boundary."""
         kinds, m = self.kinds, self.kinds.m
-        changed, cannot, resolved, once = kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
+        changed, cannot, resolved, _ = kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
         moving = ca.logic_or(changed, ca.logic_not(cannot))
         status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, tols[0]),
                              kinds.tolerance(t_b, R_b, tols[0]), moving)
-        direct = ca.logic_and(ca.mmax(once), ca.mmin(ca.logic_or(once, ca.logic_not(moving))))
-        return status, ca.mmax(ca.logic_not(resolved)), direct
+        return status, ca.mmax(ca.logic_not(resolved))
+
+    def direct(self, t_a, R_a, t_b, R_b, tols):
+        """1 when every relation that may move within the step is an inequality crossing its
+        boundary exactly once (``reach``'s ``once``): the step needs no scan."""
+        changed, cannot, _, once = self.kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
+        moving = ca.logic_or(changed, ca.logic_not(cannot))
+        return ca.logic_and(ca.mmax(once), ca.mmin(ca.logic_or(once, ca.logic_not(moving))))
 
     def interval(self, t_a, R_a, t_b, R_b, tols):
         """The tests over one scanned interval (full states), and its status."""
@@ -313,12 +319,22 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     prev = ca.SX.sym("prev", 4 + 5 * m)
     t_a, tols, R_a = prev[0], prev[1:4], prev[4:]
     cur = state(z, tols)
-    status, uncertain, direct = conditions.step(t_a, R_a, z[0], cur, tols)
+    status, uncertain = conditions.step(t_a, R_a, z[0], cur, tols)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
-    outputs = ca.cse([cur, ca.vertcat(status, total, uncertain, direct)])
+    outputs = ca.cse([cur, ca.vertcat(status, total, uncertain)])
     return ca.Function("step_check", [z, prev], outputs)
+
+
+def step_direct(conditions: Conditions) -> ca.Function:
+    """``step_direct(ends) -> direct``, ``ends = [t_a, event_tol, rtol, atol, R_a, t_b, R_b]``
+    (reduced states): called only on the steps ``step_check`` flags, so that the test costs
+    the other steps nothing."""
+    m = conditions.kinds.m
+    ends = ca.SX.sym("ends", 5 + 10 * m)
+    t_a, tols, R_a, t_b, R_b = ends[0], ends[1:4], ends[4:4 + 5 * m], ends[4 + 5 * m], ends[5 + 5 * m:]
+    return ca.Function("step_direct", [ends], [ca.cse(conditions.direct(t_a, R_a, t_b, R_b, tols))])
 
 
 def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:

@@ -185,7 +185,7 @@ class Flows:
                     self.not_finite_relations(rt, t_new, y_new, current, discrete)
                 if status[0]:
                     dense = solver.dense_output()
-                    if status[3]:
+                    if rt.crosses_once(t_new, current):
                         counts["direct_steps"] += 1
                         event = self.scanner.direct(rt, dense, t_prev, y_prev, t_new, y_new, rt.prev[4:],
                                                     current, discrete, disarmed)

@@ -53,6 +53,7 @@ class ModeRuntime:
             self.scan = Evaluator(comp.step_scan(info.name, self.points), self.Z, self.tol_in)
             rows = (self.points,) + (self.points - 1,) * 4
             self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, rows))
+        self.direct: Evaluator | None = None  # built on the first flagged step
         self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
         self.jacobian: Evaluator | None = None
         self.driver: tuple | None = None  # (flow, stepper options), built by the run on first use
@@ -66,6 +67,18 @@ class ModeRuntime:
         self.events = list(info.event_relations)
         self.is_event = np.zeros(m, dtype=bool)
         self.is_event[self.events] = True
+
+    def crosses_once(self, t_b: float, R_b: np.ndarray) -> bool:
+        """Whether every relation that may move within the step from ``prev`` to (t_b, R_b)
+        crosses its boundary exactly once (hybrid.crossing.step_direct)."""
+        if self.direct is None:
+            self.ends = np.zeros(5 + 10 * self.m)
+            self.direct = Evaluator(self.comp.step_direct(self.name), self.ends)
+        split = 4 + 5 * self.m
+        self.ends[:split] = self.prev
+        self.ends[split] = t_b
+        self.ends[split + 1:] = R_b
+        return bool(self.direct()[0])
 
     # ------------------------------------------------------------ truth
     def truth(self, t: float, R: np.ndarray) -> np.ndarray:
