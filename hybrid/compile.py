@@ -234,6 +234,7 @@ class Compiled:
         self.flow: dict[str, ca.Function] = {}
         # (z, [event_tol, rtol, atol]) -> [g; dg/dt; d2g/dt2; d3g/dt3; scale; noise; truth] of the mode's relations (hybrid.crossing)
         self.relation_state: dict[str, ca.Function] = {}
+        self.relation_values: dict[str, ca.Function] = {}
         self.condition_sets: dict[str, crossing.Conditions] = {}
         self.step_state: dict[str, ca.Function] = {}
         self.step_check: dict[str, ca.Function] = {}
@@ -243,7 +244,7 @@ class Compiled:
         # whose crossings are therefore the same and are located once.
         self.negated: dict[str, dict[int, int]] = {}
         self._scans: dict[tuple[str, int], ca.Function] = {}
-        self._directs: dict[str, ca.Function] = {}
+        self._flagged: dict[str, ca.Function] = {}
         self._jacobians: dict[str, ca.Function] = {}
         self.outputs: dict[str, ca.Function] = {}
         n_c = analysis.n_continuous
@@ -271,6 +272,9 @@ class Compiled:
             else:
                 state = reduced = ca.SX(0, 1)
             self.relation_state[name] = ca.Function(f"relation_state_{info.number}", [z, tols], [ca.cse(state)])
+            # The values alone, for the root finder's iterations (hybrid.locate).
+            values = ca.vertcat(*[r.g for r in info.relations]) if info.relations else ca.SX(0, 1)
+            self.relation_values[name] = ca.Function(f"relation_values_{info.number}", [z], [ca.cse(values)])
             # What the per-step check needs (no third derivative, no noise: half the work).
             self.step_state[name] = ca.Function(f"step_state_{info.number}", [z, tols], [ca.cse(reduced)])
             self.condition_sets[name] = crossing.Conditions(info.relations, relation_index(info),
@@ -294,11 +298,11 @@ class Compiled:
             self._jacobians[mode] = ca.Function(f"flow_jacobian_{info.number}", [z], [ca.cse(ca.densify(jacobian))])
         return self._jacobians[mode]
 
-    def step_direct(self, mode: str) -> ca.Function:
-        """Whether a flagged step's moving relations each cross once (built on first use)."""
-        if mode not in self._directs:
-            self._directs[mode] = crossing.step_direct(self.condition_sets[mode])
-        return self._directs[mode]
+    def step_flagged(self, mode: str) -> ca.Function:
+        """The tests of a flagged step (hybrid.crossing.step_flagged; built on first use)."""
+        if mode not in self._flagged:
+            self._flagged[mode] = crossing.step_flagged(self.condition_sets[mode], self.analysis.z.shape[0])
+        return self._flagged[mode]
 
     def step_scan(self, mode: str, points: int) -> ca.Function:
         """The in-step scan of a mode's relations on ``points`` points (built on first use)."""
@@ -408,7 +412,8 @@ def compiled(automaton: "Automaton", reverse: bool = False) -> Compiled:
     """The automaton's compiled functions (``reverse``: of its time reversal, for
     backward runs), built once per structure."""
     cache = automaton._cache
-    key = "compiled_reverse" if reverse else "compiled"
+    # the tiering of the step check is part of what is built (tests build both)
+    key = f"compiled{'_reverse' if reverse else ''}_{crossing.SPLIT_RELATIONS}"
     if key not in cache:
         entry = _shared(automaton)
         if key not in entry:

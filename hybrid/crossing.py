@@ -29,17 +29,19 @@ Between two points a and b, h apart, a relation is tested three ways:
   uncertified is scanned at more points (hybrid.locate), where the bound
   shrinks like h^4, until it is certified or reaches the resolution limit.
 
-* ``step_check(z, prev) -> (cur, [status, total, uncertain])``: ``cur`` is R at the
+* ``step_check(z, prev) -> (cur, [status, total, ...])``: ``cur`` is R at the
   step end ``z``, ``prev = [t_a, event_tol, rtol, atol, R_a]`` at the step start;
   ``total`` the sum of ``cur`` and of the continuous states (finite exactly
   when all of them are, barring overflow).  ``status`` is 1 when some guard
   may hold, the invariant may fail, or an event may cross, given the three
   tests (three-valued evaluation of the conditions), where over a whole step
   only certification counts (a relation merely *resolved* may still alias);
-  0 means the step needs no closer look; ``uncertain`` is 1 when some relation is uncertified over
-  the whole step.  ``step_direct`` (on flagged steps only) is 1 when every relation that may
-  move is an inequality crossing its boundary exactly once (located on the whole step, without
-  a scan).
+  0 means the step needs no closer look.  The whole test also gives ``direct``, 1 when every
+  relation that may move is an inequality crossing its boundary exactly once (located on the
+  whole step, without a scan), and ``uncertain``, 1 when some relation is uncertified over the
+  whole step.  In a mode of many relations (:func:`split`) ``step_check`` decides with the
+  Taylor reach test alone (cheap: every step pays it), and a step it flags is decided again by
+  ``step_flagged(prev, cur, z) -> [status, direct, uncertain]``, the whole test.
 * ``step_scan(Z, [event_tol, rtol, atol]) -> (R, changed, hidden, uncertified, status)`` on
   P points (columns of Z): R at every point, and per interval and relation
   the three tests (``hidden`` as the position s in (0, 1) of the extremum, 2
@@ -55,6 +57,11 @@ import casadi as ca
 from .expr import And, BoolExpr, IfElse, Not, Or, Relation
 
 EPS = 2.0 ** -52
+# Up to this many relations in a mode, step_check makes the whole per-step test at once; above,
+# it makes the cheap Taylor half only and step_flagged the rest, on the few steps it flags: a
+# second call costs more than the one-parabola test on a handful of relations (the ball, the
+# thermostat), less than that test on dozens at every step (navigation: 24 and more).
+SPLIT_RELATIONS = 8
 
 
 class _Kinds:
@@ -109,6 +116,18 @@ class _Kinds:
         size = ca.fabs(curve_a) + ca.fabs(curve_b) + ca.fabs(fit_a) + ca.fabs(fit_b)
         return A, B, mismatch, size
 
+    def _far(self, tol, d, e, C, D, curve_a, curve_b):
+        """(same side at both ends, farther from the boundary than ``2 h |r| + h^2 |c|``)."""
+        span = 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + ca.fmax(ca.fabs(curve_a), ca.fabs(curve_b)) + tol
+        same = ca.sign(d) == ca.sign(e)
+        return same, ca.logic_and(same, ca.fmin(ca.fabs(d), ca.fabs(e)) > span + self.band * tol)
+
+    def far(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX, tols: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """(changed, far): the first, cheap half of :meth:`reach`, which every step pays; the
+        one-parabola half is computed only where this one leaves a condition undecided."""
+        _, _, changed, tol, d, e, C, D, curve_a, curve_b = self._ends(h, t_a, R_a, t_b, R_b, tols[0])
+        return changed, self._far(tol, d, e, C, D, curve_a, curve_b)[1]
+
     def reach(self, h: ca.SX, t_a: ca.SX, R_a: ca.SX, t_b: ca.SX, R_b: ca.SX,
               tols: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
         """The per-step tests, on reduced states: (changed, cannot reach, resolved, once).  A
@@ -127,9 +146,7 @@ class _Kinds:
         hybrid.locate).  ``once``: an inequality that crosses its boundary exactly once
         within the step (the flip can be located on the whole step, without a scan)."""
         a, b, changed, tol, d, e, C, D, curve_a, curve_b = self._ends(h, t_a, R_a, t_b, R_b, tols[0])
-        span = 2.0 * ca.fmax(ca.fabs(C), ca.fabs(D)) + ca.fmax(ca.fabs(curve_a), ca.fabs(curve_b)) + tol
-        same = ca.sign(d) == ca.sign(e)
-        far = ca.logic_and(same, ca.fmin(ca.fabs(d), ca.fabs(e)) > span + self.band * tol)
+        same, far = self._far(tol, d, e, C, D, curve_a, curve_b)
         floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol \
             + 8.0 * tols[1] * (a["s"] + b["s"])
         off_value, off_rate = ca.fabs(d + C + 0.5 * curve_a - e), ca.fabs(C + curve_a - D)
@@ -285,21 +302,29 @@ class Conditions:
         return status
 
     def step(self, t_a, R_a, t_b, R_b, tols):
-        """(status, uncertain) of a whole solver step, from its ends (reduced states): a
-        relation counts as possibly moving unless it cannot reach its boundary."""
+        """The status of a whole solver step from its ends (reduced states) by the Taylor
+        reach test alone: a relation counts as possibly moving unless it is far from its
+        boundary.  Cheap, and every step pays it; a step it flags is looked at again by
+        :meth:`flagged`."""
         kinds, m = self.kinds, self.kinds.m
-        changed, cannot, resolved, _ = kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
+        changed, far = kinds.far(t_b - t_a, t_a, R_a, t_b, R_b, tols)
+        return self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, tols[0]),
+                           kinds.tolerance(t_b, R_b, tols[0]), ca.logic_or(changed, ca.logic_not(far)))
+
+    def flagged(self, t_a, R_a, t_b, R_b, tols):
+        """For a step :meth:`step` flags: (status, direct, uncertain).  ``status``: the step's
+        status with the whole per-step test (a relation counts as possibly moving unless it
+        cannot reach its boundary, ``reach``); ``direct``: every relation that may move
+        within the step is an inequality crossing its boundary exactly once (``reach``'s
+        ``once``), so the step needs no scan; ``uncertain``: some relation is not resolved
+        over the whole step (a hint for the scan)."""
+        kinds, m = self.kinds, self.kinds.m
+        changed, cannot, resolved, once = kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
         moving = ca.logic_or(changed, ca.logic_not(cannot))
         status = self.status(R_a[:m], R_b[:m], kinds.tolerance(t_a, R_a, tols[0]),
                              kinds.tolerance(t_b, R_b, tols[0]), moving)
-        return status, ca.mmax(ca.logic_not(resolved))
-
-    def direct(self, t_a, R_a, t_b, R_b, tols):
-        """1 when every relation that may move within the step is an inequality crossing its
-        boundary exactly once (``reach``'s ``once``): the step needs no scan."""
-        changed, cannot, _, once = self.kinds.reach(t_b - t_a, t_a, R_a, t_b, R_b, tols)
-        moving = ca.logic_or(changed, ca.logic_not(cannot))
-        return ca.logic_and(ca.mmax(once), ca.mmin(ca.logic_or(once, ca.logic_not(moving))))
+        direct = ca.logic_and(ca.mmax(once), ca.mmin(ca.logic_or(once, ca.logic_not(moving))))
+        return status, direct, ca.mmax(ca.logic_not(resolved))
 
     def interval(self, t_a, R_a, t_b, R_b, tols):
         """The tests over one scanned interval (full states), and its status."""
@@ -312,29 +337,41 @@ class Conditions:
         return changed, hidden, uncertified, status
 
 
+def split(m: int) -> bool:
+    """Whether a mode with m relations checks its steps in two tiers (SPLIT_RELATIONS)."""
+    return m > SPLIT_RELATIONS
+
+
 def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous: int) -> ca.Function:
-    """See the module docstring."""
+    """See the module docstring: ``[status, total]`` in two tiers (:func:`split`), else
+    ``[status, total, direct, uncertain]``, the whole test at once."""
     m = conditions.kinds.m
     z = ca.SX.sym("z", nz)
     prev = ca.SX.sym("prev", 4 + 5 * m)
     t_a, tols, R_a = prev[0], prev[1:4], prev[4:]
     cur = state(z, tols)
-    status, uncertain = conditions.step(t_a, R_a, z[0], cur, tols)
     # A finite sum of the step end's state and of cur says that all of them are finite
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
-    outputs = ca.cse([cur, ca.vertcat(status, total, uncertain)])
+    if split(m):
+        flags = ca.vertcat(conditions.step(t_a, R_a, z[0], cur, tols), total)
+    else:
+        status, direct, uncertain = conditions.flagged(t_a, R_a, z[0], cur, tols)
+        flags = ca.vertcat(status, total, direct, uncertain)
+    outputs = ca.cse([cur, flags])
     return ca.Function("step_check", [z, prev], outputs)
 
 
-def step_direct(conditions: Conditions) -> ca.Function:
-    """``step_direct(ends) -> direct``, ``ends = [t_a, event_tol, rtol, atol, R_a, t_b, R_b]``
-    (reduced states): called only on the steps ``step_check`` flags, so that the test costs
-    the other steps nothing."""
+def step_flagged(conditions: Conditions, nz: int) -> ca.Function:
+    """``step_flagged(prev, cur, z) -> [status, direct, uncertain]`` (``Conditions.flagged``)
+    on the buffers of ``step_check`` (its input ``prev``, its output ``cur`` and the step end
+    ``z``): called only on the steps ``step_check`` flags, so that these tests cost the
+    other steps nothing."""
     m = conditions.kinds.m
-    ends = ca.SX.sym("ends", 5 + 10 * m)
-    t_a, tols, R_a, t_b, R_b = ends[0], ends[1:4], ends[4:4 + 5 * m], ends[4 + 5 * m], ends[5 + 5 * m:]
-    return ca.Function("step_direct", [ends], [ca.cse(conditions.direct(t_a, R_a, t_b, R_b, tols))])
+    prev, cur, z = ca.SX.sym("prev", 4 + 5 * m), ca.SX.sym("cur", 5 * m), ca.SX.sym("z", nz)
+    t_a, tols, R_a = prev[0], prev[1:4], prev[4:]
+    outputs = ca.vertcat(*conditions.flagged(t_a, R_a, z[0], cur, tols))
+    return ca.Function("step_flagged", [prev, cur, z], [ca.cse(outputs)])
 
 
 def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:

@@ -183,16 +183,21 @@ class Flows:
                         raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new,
                                         np.concatenate([y_new, discrete]))
                     self.not_finite_relations(rt, t_new, y_new, current, discrete)
+                flagged = False
                 if status[0]:
+                    # In two tiers the cheap check flagged the step and the whole test may clear it.
+                    flagged, direct, uncertain = rt.flagged() if rt.two_tier else (True, status[2] != 0.0,
+                                                                                   status[3] != 0.0)
+                if flagged:
                     dense = solver.dense_output()
-                    if rt.crosses_once(t_new, current):
+                    if direct:
                         counts["direct_steps"] += 1
                         event = self.scanner.direct(rt, dense, t_prev, y_prev, t_new, y_new, rt.prev[4:],
                                                     current, discrete, disarmed)
                     else:
                         counts["scanned_steps"] += 1
                         event = self.scanner.step(rt, dense, t_prev, y_prev, t_new, y_new, discrete,
-                                                  disarmed, resolved=not status[2])
+                                                  disarmed, resolved=not uncertain)
                     t_event, y_event, disarmed, stop, enabled = event
                     if stop is not None:
                         x_event = np.concatenate([y_event, discrete])

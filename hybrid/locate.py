@@ -218,13 +218,30 @@ class Scanner:
         # Every point evaluated, by time: brentq's root is one of its own evaluations and is
         # then needed again (state and relations at the crossing), and the bracket's ends are
         # known already, so that brentq sees exactly the end values the bracket was chosen on.
+        # brentq's iterations need the relations' values only (a fraction of the cost of the
+        # full state, derivatives and all); the far-side decisions and the crossing's own point
+        # use the full state, the one its truth is read from.
         points: dict[float, tuple[np.ndarray, np.ndarray]] = {t_a: (y_a, R_a), t_b: (y_b, R_b)}
+        states: dict[float, np.ndarray] = {}
+        values: dict[float, np.ndarray] = {t_a: R_a[:m], t_b: R_b[:m]}
+
+        def at(time: float) -> np.ndarray:
+            y = states.get(time)
+            if y is None:
+                y = states[time] = y_of(time)[:nc]
+            return y
 
         def point(time: float) -> tuple[np.ndarray, np.ndarray]:
             hit = points.get(time)
             if hit is None:
-                y = y_of(time)[:nc]
+                y = at(time)
                 hit = points[time] = (y, run.state_at(rt, time, y))
+            return hit
+
+        def value(time: float) -> np.ndarray:
+            hit = values.get(time)
+            if hit is None:
+                hit = values[time] = run.values_at(rt, time, at(time))
             return hit
 
         crossings: list[tuple[float, int, float]] = []
@@ -261,7 +278,10 @@ class Scanner:
             def f(time: float, k=k) -> float:
                 return point(time)[1][k]
 
-            root = optimize.brentq(f, t_a, t_b, xtol=xtol, rtol=4 * EPS)
+            def f_value(time: float, k=k) -> float:
+                return value(time)[k]
+
+            root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS)
             root = far_side(f, root, t_b, side_b)
             root = first_far(f, root, max(t_a, root - xtol - 8.0 * EPS * abs(root)), side_b)
             crossings.append((root, k, side_b))

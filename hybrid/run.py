@@ -163,6 +163,12 @@ class Run(Flows):
         self.z[1:1 + self.nc] = y
         return rt.state().copy()
 
+    def values_at(self, rt: ModeRuntime, t: float, y: np.ndarray) -> np.ndarray:
+        """The relations' values g alone (hybrid.compile, relation_values) at (t, y)."""
+        self.z[0] = t
+        self.z[1:1 + self.nc] = y
+        return rt.values().copy()
+
     def fold_counts(self) -> None:
         if self.active is not None:
             for key in ("nfev", "njev", "nlu"):

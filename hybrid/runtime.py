@@ -11,6 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .compile import Evaluator, ModeInfo, TransitionInfo
+from .crossing import split
 from .expr import RelationKinds
 from .trajectory import Jump, Segment
 
@@ -35,13 +36,16 @@ class ModeRuntime:
         self.info = info
         self.name = info.name
         self.comp = comp
+        self.z = z
         self.flow = Evaluator(comp.flow[info.name], z)
         self.tol_in = np.array([event_tol, rtol, atol])
         self.state = Evaluator(comp.relation_state[info.name], z, self.tol_in)
         self.step_state = Evaluator(comp.step_state[info.name], z, self.tol_in)
+        self.values = Evaluator(comp.relation_values[info.name], z)
         self.m = m = len(info.relations)
         self.event_tol = event_tol
         self.samples = samples
+        self.two_tier = split(m)
         if m:
             # prev = [t_a, event_tol, rtol, atol, R_a]: the step start, kept from the step before.
             self.prev = np.zeros(4 + 5 * m)
@@ -68,17 +72,13 @@ class ModeRuntime:
         self.is_event = np.zeros(m, dtype=bool)
         self.is_event[self.events] = True
 
-    def crosses_once(self, t_b: float, R_b: np.ndarray) -> bool:
-        """Whether every relation that may move within the step from ``prev`` to (t_b, R_b)
-        crosses its boundary exactly once (hybrid.crossing.step_direct)."""
+    def flagged(self) -> tuple[bool, bool, bool]:
+        """(status, direct, uncertain) of the step the per-step check just flagged, from
+        ``prev`` to the check's own result and ``z`` (hybrid.crossing.step_flagged)."""
         if self.direct is None:
-            self.ends = np.zeros(5 + 10 * self.m)
-            self.direct = Evaluator(self.comp.step_direct(self.name), self.ends)
-        split = 4 + 5 * self.m
-        self.ends[:split] = self.prev
-        self.ends[split] = t_b
-        self.ends[split + 1:] = R_b
-        return bool(self.direct()[0])
+            self.direct = Evaluator(self.comp.step_flagged(self.name), self.prev, self.check.out, self.z)
+        status, direct, uncertain = self.direct()
+        return status != 0.0, direct != 0.0, uncertain != 0.0
 
     # ------------------------------------------------------------ truth
     def truth(self, t: float, R: np.ndarray) -> np.ndarray:

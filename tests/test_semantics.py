@@ -170,6 +170,30 @@ def test_only_the_steps_holding_a_jump_are_looked_at(method):
     assert looked_at(traj) == len(traj.jumps) == 247, traj.stats
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_the_two_tiers_of_the_step_check_decide_alike(method, monkeypatch):
+    """Modes of many relations check each step with the cheap Taylor half first and the whole
+    test only where it flags (hybrid.crossing.split); the whole test can only clear steps
+    the cheap one flags, so both builds give the same runs, jump for jump."""
+    from hybrid import crossing
+
+    amplitude, omega, phase, level = 1.3, 17.0, 0.4, 0.2
+    oscillating = automaton(["x"], [Mode("m", {"x": "1"})],
+                            [Transition("m", "m", f"{amplitude}*sin({omega}*x + {phase}) >= {level}", {"k": "k + 1"})],
+                            discrete=["k"], x=0.0, k=0)
+    models = [(bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0)), 100.0),
+              (thermostat.build(), 300.0), (oscillating, 6.0)]
+    runs = {}
+    for threshold in (0, 10_000):  # every mode in two tiers; every mode at once
+        monkeypatch.setattr(crossing, "SPLIT_RELATIONS", threshold)
+        runs[threshold] = [hybrid.simulate(model, t_final, method=method, max_jumps=60) for model, t_final in models]
+    for two, one in zip(runs[0], runs[10_000]):
+        assert [jp.t for jp in two.jumps] == [jp.t for jp in one.jumps]
+        assert two.stats["scanned_steps"] == one.stats["scanned_steps"]
+        assert two.stats["direct_steps"] == one.stats["direct_steps"]
+    assert len(runs[0][2].jumps) == len(_upward_crossings(amplitude, omega, phase, level, 6.0))
+
+
 # ------------------------------------------------------------- 6. Zeno after t_final
 @pytest.mark.parametrize("method", ["RK45", "DOP853", "LSODA"])
 def test_no_zeno_cut_for_an_accumulation_point_after_t_final(method):
