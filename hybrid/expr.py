@@ -33,6 +33,8 @@ import casadi as ca
 import numpy as np
 
 from .errors import ModelError
+from .grammar import parse_expression
+from .limits import MAX_EXPRESSION_CHARS, excerpt, shown
 from .printing import to_text  # noqa: F401  (part of this module's interface: SX back to text)
 
 #: Functions a model expression may call, with their arity (None: two or more).
@@ -237,12 +239,14 @@ class _Parser:
 
     def fail(self, node: ast.AST | None, problem: str) -> ModelError:
         if node is not None and hasattr(node, "col_offset"):
-            piece = ast.get_source_segment(self.text, node) or ast.dump(node)
+            # the nodes come from hybrid.grammar: offsets into the one-line text (ast's own
+            # get_source_segment is quadratic in the line's length)
+            piece = self.text[node.col_offset:getattr(node, "end_col_offset", None) or len(self.text)]
             return ModelError(
-                f"{self.where}: {problem}: '{piece}' at column {node.col_offset + 1} "
-                f"of expression '{self.text}'"
+                f"{self.where}: {problem}: '{shown(piece)}' at column {node.col_offset + 1} "
+                f"of expression '{excerpt(self.text, node.col_offset + 1)}'"
             )
-        return ModelError(f"{self.where}: {problem} in expression '{self.text}'")
+        return ModelError(f"{self.where}: {problem} in expression '{excerpt(self.text, 1)}'")
 
     def numeric(self, node: ast.AST, what: str = "a number") -> ca.SX:
         value = self.visit(node)
@@ -264,6 +268,8 @@ class _Parser:
             if isinstance(node.value, bool):
                 return Const(node.value)
             if isinstance(node.value, (int, float)):
+                if isinstance(node.value, int) and abs(node.value) > 1.7976931348623157e308:
+                    raise self.fail(node, "a number too large for a float")
                 if not math.isfinite(float(node.value)):
                     raise self.fail(node, "non-finite constant")
                 return ca.SX(float(node.value))
@@ -271,20 +277,15 @@ class _Parser:
         if isinstance(node, ast.Name):
             return self.name(node)
         if isinstance(node, ast.BinOp):
-            left = self.numeric(node.left)
-            right = self.numeric(node.right)
-            op = type(node.op)
-            if op is ast.Add:
-                return left + right
-            if op is ast.Sub:
-                return left - right
-            if op is ast.Mult:
-                return left * right
-            if op is ast.Div:
-                return left / right
-            if op is ast.Pow:
-                return left ** right
-            raise self.fail(node, f"operator '{_OP_NAMES.get(op, op.__name__)}' is not allowed")
+            # a + b + ... + z is a left-nested chain as long as the sum: walk it in a loop
+            chain = []
+            while isinstance(node, ast.BinOp):
+                chain.append(node)
+                node = node.left
+            value = self.numeric(node)
+            for link in reversed(chain):
+                value = self.binary(link, value, self.numeric(link.right))
+            return value
         if isinstance(node, ast.UnaryOp):
             if isinstance(node.op, ast.Not):
                 return Not(self.boolean(node.operand))
@@ -317,6 +318,20 @@ class _Parser:
             raise self.fail(node, "lambda is not allowed")
         raise self.fail(node, f"{type(node).__name__} is not allowed")
 
+    def binary(self, node: ast.BinOp, left: ca.SX, right: ca.SX) -> ca.SX:
+        op = type(node.op)
+        if op is ast.Add:
+            return left + right
+        if op is ast.Sub:
+            return left - right
+        if op is ast.Mult:
+            return left * right
+        if op is ast.Div:
+            return left / right
+        if op is ast.Pow:
+            return left ** right
+        raise self.fail(node, f"operator '{_OP_NAMES.get(op, op.__name__)}' is not allowed")
+
     def name(self, node: ast.Name) -> ca.SX:
         key = node.id
         if key in self.scope.names:
@@ -335,7 +350,7 @@ class _Parser:
         left = self.numeric(left_node, "a number on each side of a comparison")
         for op, right_node in zip(node.ops, node.comparators):
             right = self.numeric(right_node, "a number on each side of a comparison")
-            text = ast.get_source_segment(self.text, node) or self.text
+            text = self.text[node.col_offset:node.end_col_offset] or self.text
             magnitude = ca.fabs(left) + ca.fabs(right)
             if isinstance(op, ast.Lt):
                 parts.append(Relation(left - right, "lt", text, left < right, magnitude))
@@ -462,12 +477,16 @@ def parse(text: str, scope: Scope, where: str) -> Parsed:
         raise ModelError(f"{where}: expected an expression as text, got {type(text).__name__}")
     if not text.strip():
         raise ModelError(f"{where}: empty expression")
-    try:
-        tree = ast.parse(text.strip(), mode="eval")
-    except SyntaxError as exc:
-        col = f" at column {exc.offset}" if exc.offset else ""
-        raise ModelError(f"{where}: syntax error{col} in expression '{text}': {exc.msg}") from None
-    parser = _Parser(text.strip(), scope, where)
+    if len(text) > MAX_EXPRESSION_CHARS:
+        raise ModelError(f"{where}: an expression of {len(text)} characters, more than {MAX_EXPRESSION_CHARS}")
+    if not text.isascii():
+        # Python reads identifiers NFKC-normalised: a full-width 'ｘ' would silently be 'x'.
+        column = next(k for k, c in enumerate(text) if not c.isascii()) + 1
+        raise ModelError(f"{where}: the character {shown(text[column - 1])!r} (U+{ord(text[column - 1]):04X}) at "
+                         f"column {column} of expression '{excerpt(text, column)}': expressions are ASCII")
+    text = text.strip()
+    tree = parse_expression(text, where)
+    parser = _Parser(text, scope, where)
     return parser.visit(tree)
 
 

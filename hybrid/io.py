@@ -12,6 +12,7 @@ import json
 import tomllib
 from pathlib import Path
 
+from . import limits
 from .errors import ModelError
 from .model import Automaton, from_dict
 
@@ -26,20 +27,29 @@ def _format(path: Path) -> str:
 def load(path: str | Path) -> Automaton:
     """Read an automaton from a ``.toml`` or ``.json`` file.
 
-    Errors name the file and the key: ``ModelError("m.toml: modes[0]: ...")``.
+    Errors name the file and the key: ``ModelError("m.toml: modes[0]: ...")``.  The file's
+    size, nesting and numbers are bounded (:mod:`hybrid.limits`) before it is parsed.
     """
     path = Path(path)
     kind = _format(path)
+    text = limits.read_text(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ModelError(f"{path}: cannot read: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text) if kind == "toml" else json.loads(text)
+        if kind == "toml":
+            limits.scan_toml(text, str(path))
+            data = tomllib.loads(text)
+        else:
+            limits.scan_json(text, str(path))
+            data = limits.json_loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"{path}: not valid TOML: {exc}") from None
     except json.JSONDecodeError as exc:
         raise ModelError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}") from None
+    except ModelError as exc:
+        message = str(exc)
+        raise ModelError(message if message.startswith(f"{path}:") else f"{path}: {message}") from None
+    except (ValueError, RecursionError, MemoryError) as exc:
+        # e.g. an integer of more than 4300 digits (Python's own limit on reading them)
+        raise ModelError(f"{path}: cannot read: {limits.shown(str(exc), 120)}") from None
     return from_dict(data, where=str(path))
 
 

@@ -21,7 +21,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import networkx as nx
+import numpy as np
 
+from . import limits
 from .errors import ModelError
 from .events import Event, _events  # noqa: F401  (Event is part of the model)
 from .expr import RESERVED, to_text
@@ -71,8 +73,8 @@ def _output(value: Any, where: str) -> Any:
         if not isinstance(foreach, Mapping) or len(foreach) != 1:
             raise ModelError(f"{where}: foreach must map one index name to an array parameter or a count")
         (index, over), = foreach.items()
-        if not isinstance(index, str) or not index.isidentifier() or index in RESERVED:
-            raise ModelError(f"{where}: foreach index {index!r} is not a usable name")
+        if not isinstance(index, str) or not index.isascii() or not index.isidentifier() or index in RESERVED:
+            raise ModelError(f"{where}: foreach index {limits.shown(repr(index))} is not a usable name")
         if isinstance(over, bool) or not isinstance(over, (str, int)) or (isinstance(over, int) and over < 0):
             raise ModelError(f"{where}: foreach '{index}' must range over an array parameter or a count")
         return FrozenMap({"foreach": FrozenMap({index: over}), "value": to_text(value["value"], where)})
@@ -120,8 +122,7 @@ class Mode:
     events: Sequence[Event] = ()
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ModelError(f"mode name must be a non-empty string, got {self.name!r}")
+        label_text(self.name, "mode name")
         where = f"mode '{self.name}'"
         object.__setattr__(self, "events", _events(self.events, where))
         object.__setattr__(self, "flow", _expressions(self.flow, f"{where}, flow"))
@@ -132,6 +133,9 @@ class Mode:
             raise ModelError(f"{where}, outputs: expected a mapping of name -> expression")
         object.__setattr__(self, "outputs", FrozenMap({str(k): _output(v, f"{where}, output '{k}'")
                                                      for k, v in outputs.items()}))
+        if not isinstance(self.terminal, (bool, np.bool_)):
+            # strictly: "no" or 0 in a model file must not make a mode terminal by truthiness
+            raise ModelError(f"{where}: terminal must be true or false, got {limits.shown(repr(self.terminal))}")
         object.__setattr__(self, "terminal", bool(self.terminal))
 
     def to_dict(self) -> dict[str, Any]:
@@ -171,25 +175,29 @@ class Transition:
     foreach: Mapping[str, str | int] | None = None
 
     def __post_init__(self) -> None:
-        name = self.label or f"{self.source} -> {self.target}"
-        where = f"transition '{name}'"
         if not isinstance(self.source, str) or not isinstance(self.target, str):
-            raise ModelError(f"{where}: source and target must be mode names")
+            raise ModelError(f"transition: source and target must be mode names, got {limits.shown(repr(self.source))} "
+                             f"and {limits.shown(repr(self.target))}")
+        if self.label is not None:
+            label_text(self.label, f"transition '{limits.shown(self.source)} -> {limits.shown(self.target)}': label")
+        name = self.label or f"{self.source} -> {self.target}"
+        where = f"transition '{limits.shown(name)}'"
         if self.guard is None:
             raise ModelError(f"{where}: a guard is required (use 'True' for always)")
         object.__setattr__(self, "guard", to_text(self.guard, f"{where}, guard"))
         object.__setattr__(self, "reset", _expressions(self.reset, f"{where}, reset"))
-        if isinstance(self.priority, bool) or not isinstance(self.priority, (int, float)) \
-                or not math.isfinite(self.priority) or int(self.priority) != self.priority:
-            raise ModelError(f"{where}: priority must be an integer, got {self.priority!r}")
+        if isinstance(self.priority, bool) or not isinstance(self.priority, (int, np.integer)) \
+                or abs(self.priority) > MAX_PRIORITY:
+            raise ModelError(f"{where}: priority must be an integer of magnitude at most {MAX_PRIORITY}, got "
+                             f"{limits.shown(repr(self.priority))}")
         object.__setattr__(self, "priority", int(self.priority))
         if self.foreach is not None:
             if not isinstance(self.foreach, Mapping) or len(self.foreach) != 1:
                 raise ModelError(f"{where}: foreach must map one index name to an array "
                                  "parameter or a count, e.g. {'j': 'h'}")
             (index, over), = self.foreach.items()
-            if not isinstance(index, str) or not index.isidentifier() or index in RESERVED:
-                raise ModelError(f"{where}: foreach index {index!r} is not a usable name")
+            if not isinstance(index, str) or not index.isascii() or not index.isidentifier() or index in RESERVED:
+                raise ModelError(f"{where}: foreach index {limits.shown(repr(index))} is not a usable name")
             if isinstance(over, bool) or not isinstance(over, (str, int)) or (isinstance(over, int) and over < 0):
                 raise ModelError(f"{where}: foreach '{index}' must range over an array "
                                  f"parameter name or a count, got {over!r}")
@@ -266,8 +274,11 @@ class Automaton:
     _cache: dict = field(default_factory=dict, compare=False, repr=False, hash=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ModelError(f"automaton name must be a non-empty string, got {self.name!r}")
+        label_text(self.name, "automaton name")
+        _count(self.modes, "modes", limits.MAX_MODES)
+        _count(self.transitions, "transitions", limits.MAX_TRANSITIONS)
+        if not isinstance(self.description, str):
+            raise ModelError(f"description must be text, got {limits.shown(repr(self.description))}")
         states = _names(self.states, "states")
         discrete = _names(self.discrete, "discrete")
         object.__setattr__(self, "states", states)
@@ -298,6 +309,8 @@ class Automaton:
     def _check_initial(self, initial: Mapping[str, Any]) -> FrozenMap:
         if not isinstance(initial, Mapping) or "mode" not in initial:
             raise ModelError("initial: expected {'mode': name, 'state': {...}}")
+        if not isinstance(initial["mode"], str):
+            raise ModelError(f"initial.mode: expected a mode name, got {limits.shown(repr(initial['mode']))}")
         unknown = set(initial) - {"mode", "state"}
         if unknown:
             raise ModelError(f"initial: unknown key(s) {sorted(unknown)} (expected 'mode' and 'state')")
@@ -328,8 +341,9 @@ class Automaton:
         seen: dict[str, str] = {}
         for kind, names in (("state", self.states), ("discrete state", self.discrete), ("parameter", tuple(self.params))):
             for n in names:
-                if not n.isidentifier() or n in RESERVED:
-                    raise ModelError(f"{kind} name '{n}' is not usable (reserved or not an identifier)")
+                identifier(n, kind)
+                if n in RESERVED:
+                    raise ModelError(f"{kind} name '{n}' is not usable (reserved)")
                 if n in seen:
                     raise ModelError(f"name '{n}' is declared twice (as {seen[n]} and as {kind})")
                 seen[n] = kind
@@ -344,12 +358,14 @@ class Automaton:
                 if s not in self.states:
                     raise ModelError(f"mode '{m.name}', flow: '{s}' is not a declared state")
             for o in m.outputs:
-                if o in seen or o in RESERVED or not o.isidentifier():
+                identifier(o, f"mode '{m.name}', output")
+                if o in seen or o in RESERVED:
                     raise ModelError(f"mode '{m.name}', outputs: '{o}' clashes with a declared or reserved name")
         if not self.modes:
             raise ModelError("an automaton needs at least one mode")
         if self.initial["mode"] not in mode_names:
             raise ModelError(f"initial: mode '{self.initial['mode']}' does not exist")
+        expanded = len(self.transitions)
         for tr in self.transitions:
             for end in ("source", "target"):
                 if getattr(tr, end) not in mode_names:
@@ -365,6 +381,23 @@ class Automaton:
                     if over not in self.params or not isinstance(self.params[over], tuple):
                         raise ModelError(f"transition '{tr.name}': foreach '{index}' ranges over "
                                          f"'{over}', which is not a parameter array")
+                expanded += self._family_size(over, f"transition '{tr.name}'") - 1
+        for m in self.modes:
+            for name, value in m.outputs.items():
+                if isinstance(value, Mapping):
+                    (_, over), = value["foreach"].items()
+                    if isinstance(over, str) and isinstance(self.params.get(over), tuple) or not isinstance(over, str):
+                        self._family_size(over, f"mode '{m.name}', output '{name}'")
+        if expanded > limits.MAX_TRANSITIONS:
+            raise ModelError(f"{expanded} transitions once the families are expanded, more than the "
+                             f"{limits.MAX_TRANSITIONS} an automaton may have (hybrid.limits)")
+
+    def _family_size(self, over: Any, where: str) -> int:
+        size = len(self.params[over]) if isinstance(over, str) else over
+        if size > limits.MAX_FAMILY:
+            raise ModelError(f"{where}: a family of {size} elements, more than the {limits.MAX_FAMILY} a family "
+                             f"may have (hybrid.limits)")
+        return size
 
     def structure_key(self) -> tuple:
         """Everything but the parameter values (their names and shapes stay): two
@@ -455,13 +488,51 @@ class Automaton:
         return "\n".join(lines)
 
 
+MAX_PRIORITY = 2 ** 31 - 1
+
+
+def _count(items: Any, what: str, limit: int) -> None:
+    """At most ``limit`` modes or transitions, checked before any of them is built."""
+    try:
+        n = len(items)
+    except TypeError:
+        raise ModelError(f"{what}: expected a list, got {limits.shown(repr(items))}") from None
+    if n > limit:
+        raise ModelError(f"{what}: {n} of them, more than the {limit} an automaton may have (hybrid.limits)")
+
+
+def label_text(value: Any, what: str) -> str:
+    """A mode name, label or automaton name: non-empty text without control characters (an
+    ANSI escape in a name would reach every terminal that prints it), at most
+    MAX_NAME_CHARS long."""
+    if not isinstance(value, str) or not value:
+        raise ModelError(f"{what} must be a non-empty string, got {limits.shown(repr(value))}")
+    if len(value) > limits.MAX_NAME_CHARS:
+        raise ModelError(f"{what} '{limits.shown(value)}' is longer than {limits.MAX_NAME_CHARS} characters")
+    if not value.isprintable():
+        raise ModelError(f"{what} '{limits.shown(value)}' holds control characters")
+    return value
+
+
+def identifier(name: str, what: str) -> str:
+    """A state, parameter, output or index name: an ASCII identifier.  Python would read a
+    full-width 'ｘ' as 'x' (NFKC), so non-ASCII names are refused rather than merged."""
+    if not isinstance(name, str) or not name.isascii() or not name.isidentifier() or len(name) > limits.MAX_NAME_CHARS:
+        shown = limits.shown(name if isinstance(name, str) else repr(name))
+        hint = " (only ASCII letters, digits and _)" if isinstance(name, str) and not name.isascii() else ""
+        raise ModelError(f"{what} name '{shown}' is not usable: not an identifier{hint}")
+    return name
+
+
 def _names(values: Sequence[str], where: str) -> tuple[str, ...]:
     if isinstance(values, str):
-        raise ModelError(f"{where}: expected a list of names, got the string {values!r}")
+        raise ModelError(f"{where}: expected a list of names, got the string {limits.shown(repr(values))}")
+    if not isinstance(values, (Sequence, set, frozenset)) or isinstance(values, Mapping):
+        raise ModelError(f"{where}: expected a list of names, got {limits.shown(repr(values))}")
     out = tuple(values)
     for v in out:
         if not isinstance(v, str):
-            raise ModelError(f"{where}: expected names, got {v!r}")
+            raise ModelError(f"{where}: expected names, got {limits.shown(repr(v))}")
     if len(set(out)) != len(out):
         dup = sorted({v for v in out if out.count(v) > 1})
         raise ModelError(f"{where}: duplicate name(s) {', '.join(dup)}")
@@ -472,6 +543,7 @@ def from_dict(data: Mapping[str, Any], where: str = "model") -> Automaton:
     """Build an automaton from plain data (the inverse of ``Automaton.to_dict``)."""
     if not isinstance(data, Mapping):
         raise ModelError(f"{where}: expected a table/object at the top level")
+    limits.check_data(data, where)
     known = {"name", "description", "states", "discrete", "params", "initial", "modes", "transitions", "events"}
     unknown = set(data) - known
     if unknown:
@@ -479,6 +551,10 @@ def from_dict(data: Mapping[str, Any], where: str = "model") -> Automaton:
     for key in ("name", "states", "initial", "modes"):
         if key not in data:
             raise ModelError(f"{where}: missing key '{key}'")
+    for key, limit in (("modes", limits.MAX_MODES), ("transitions", limits.MAX_TRANSITIONS)):
+        if not isinstance(data.get(key) or [], (list, tuple)):
+            raise ModelError(f"{where}: {key}: expected a list of tables, got {limits.shown(repr(data[key]))}")
+        _count(data.get(key) or [], f"{where}: {key}", limit)
     modes = []
     for k, m in enumerate(data.get("modes") or []):
         if not isinstance(m, Mapping):
