@@ -62,6 +62,8 @@ EPS = 2.0 ** -52
 # second call costs more than the one-parabola test on a handful of relations (the ball, the
 # thermostat), less than that test on dozens at every step (navigation: 24 and more).
 SPLIT_RELATIONS = 8
+# Above this many relations, the tests of the per-step check get no common-subexpression pass.
+CSE_RELATIONS = 500
 
 
 class _Kinds:
@@ -354,11 +356,15 @@ def step_check(state: ca.Function, conditions: Conditions, nz: int, n_continuous
     # (inf - inf is nan), so the hot path tests one number for NaN and overflow.
     total = ca.sum1(cur) + ca.sum1(z[1:1 + n_continuous])
     if split(m):
-        flags = ca.vertcat(conditions.step(t_a, R_a, z[0], cur, tols), total)
+        outputs = [cur, ca.vertcat(conditions.step(t_a, R_a, z[0], cur, tols), total)]
+        # cur is step_state inlined, already without common subexpressions; a pass over the
+        # tests too saves 8 % of the instructions (navigation) but grows faster than linearly
+        # with the relations (3 s of a 3,000-transition family's build).
+        if m <= CSE_RELATIONS:
+            outputs = ca.cse(outputs)
     else:
         status, direct, uncertain = conditions.flagged(t_a, R_a, z[0], cur, tols)
-        flags = ca.vertcat(status, total, direct, uncertain)
-    outputs = ca.cse([cur, flags])
+        outputs = ca.cse([cur, ca.vertcat(status, total, direct, uncertain)])
     return ca.Function("step_check", [z, prev], outputs)
 
 
@@ -371,11 +377,26 @@ def step_flagged(conditions: Conditions, nz: int) -> ca.Function:
     prev, cur, z = ca.SX.sym("prev", 4 + 5 * m), ca.SX.sym("cur", 5 * m), ca.SX.sym("z", nz)
     t_a, tols, R_a = prev[0], prev[1:4], prev[4:]
     outputs = ca.vertcat(*conditions.flagged(t_a, R_a, z[0], cur, tols))
-    return ca.Function("step_flagged", [prev, cur, z], [ca.cse(outputs)])
+    return ca.Function("step_flagged", [prev, cur, z], [outputs])
 
 
 def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:
-    """See the module docstring."""
+    """See the module docstring.  A mode of many relations (:func:`split`) gets one
+    interval's tests ``map``-ped over the intervals, on the relation state ``map``-ped over
+    the points, without a common-subexpression pass: a pass over all points at once grows
+    faster than linearly with the relations (4.4 s of a 300-transition family's 5.9 s
+    build), and the tests share little (their inputs are the states).  A small mode gets one
+    flat function, cheaper to call (12 µs against 35 µs on the ball)."""
+    if split(conditions.kinds.m):
+        n_state = state.size1_out(0)
+        t_a, t_b, tols = ca.SX.sym("t_a"), ca.SX.sym("t_b"), ca.SX.sym("tols", 3)
+        R_a, R_b = ca.SX.sym("R_a", n_state), ca.SX.sym("R_b", n_state)
+        interval = ca.Function("scan_interval", [t_a, R_a, t_b, R_b, tols],
+                               list(conditions.interval(t_a, R_a, t_b, R_b, tols)))
+        Z, tol = ca.MX.sym("Z", nz, points), ca.MX.sym("tols", 3)
+        R = state.map(points)(Z, ca.repmat(tol, 1, points))
+        tests = interval.map(points - 1)(Z[0, :-1], R[:, :-1], Z[0, 1:], R[:, 1:], ca.repmat(tol, 1, points - 1))
+        return ca.Function("step_scan", [Z, tol], [R, *tests])
     Z = ca.SX.sym("Z", nz, points)
     tols = ca.SX.sym("tols", 3)
     columns = [state(Z[:, k], tols) for k in range(points)]

@@ -58,7 +58,7 @@ class ModeRuntime:
             rows = (self.points,) + (self.points - 1,) * 4
             self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, rows))
         self.direct: Evaluator | None = None  # built on the first flagged step
-        self.resets = {tr.number: Evaluator(comp.reset[tr.number], z) for tr in info.transitions}
+        self.resets = _Resets(comp, z)
         self.jacobian: Evaluator | None = None
         self.driver: tuple | None = None  # (flow, stepper options), built by the run on first use
         self.kinds = RelationKinds([r.kind for r in info.relations], event_tol)
@@ -114,6 +114,18 @@ class ModeRuntime:
         """The invariant holds and no armed guard does."""
         values = self.evaluate(truth)
         return bool(values[-1]) and not self.enabled(values, disarmed)
+
+
+class _Resets(dict):
+    """Transition number -> its reset's evaluator, built on first use."""
+
+    def __init__(self, comp, z: np.ndarray) -> None:
+        super().__init__()
+        self.comp, self.z = comp, z
+
+    def __missing__(self, number: int) -> Evaluator:
+        evaluator = self[number] = Evaluator(self.comp.reset(number), self.z)
+        return evaluator
 
 
 def choose(enabled: list[TransitionInfo], ties: str) -> tuple[TransitionInfo, list[TransitionInfo]]:
