@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from . import crossing
+from . import limits
 from .errors import ModelError
 from .expr import And, BoolExpr, IfElse, Not, Or, Relation, Scope, parse_condition, parse_number, relations
 
@@ -178,6 +179,9 @@ def analyse(automaton: "Automaton", reverse: bool = False) -> Analysis:
         # Events are never shared with guards: their crossings are recorded, not decided on.
         info.event_relations = list(range(len(info.relations), len(info.relations) + len(info.event_atoms)))
         info.relations += info.event_atoms
+        if len(info.relations) > limits.MAX_RELATIONS:
+            raise ModelError(f"mode '{info.name}': {len(info.relations)} distinct relations in its guards, invariant "
+                             f"and events, more than the {limits.MAX_RELATIONS} a mode may have (hybrid.limits)")
 
     return Analysis(z, names, len(state_syms), len(discrete_syms), param_slices, modes, transitions)
 

@@ -228,7 +228,10 @@ def _param_value(name: str, value: Any) -> ParamValue:
         raise ModelError(f"{where}: expected a number, got {value!r}")
     if isinstance(value, (int, float)) or hasattr(value, "__float__") and not isinstance(value, (str, bytes)) \
             and not hasattr(value, "__len__"):
-        number = float(value)
+        try:
+            number = float(value)
+        except (OverflowError, ValueError, TypeError):
+            raise ModelError(f"{where}: {limits.shown(repr(value))} is not a number a float can hold") from None
         if not math.isfinite(number):
             raise ModelError(f"{where}: value {number} is not finite")
         return number
@@ -244,8 +247,8 @@ def _param_value(name: str, value: Any) -> ParamValue:
             raise ModelError(f"{where}[{k}]: expected a number, got {item!r}")
         try:
             number = float(item)
-        except (TypeError, ValueError):
-            raise ModelError(f"{where}[{k}]: expected a number, got {item!r}") from None
+        except (TypeError, ValueError, OverflowError):
+            raise ModelError(f"{where}[{k}]: expected a number a float can hold, got {limits.shown(repr(item))}") from None
         if not math.isfinite(number):
             raise ModelError(f"{where}[{k}]: value {number} is not finite")
         out.append(number)
@@ -533,6 +536,7 @@ def _names(values: Sequence[str], where: str) -> tuple[str, ...]:
     for v in out:
         if not isinstance(v, str):
             raise ModelError(f"{where}: expected names, got {limits.shown(repr(v))}")
+        identifier(v, where.rstrip("s") if where == "states" else "discrete state")
     if len(set(out)) != len(out):
         dup = sorted({v for v in out if out.count(v) > 1})
         raise ModelError(f"{where}: duplicate name(s) {', '.join(dup)}")

@@ -92,3 +92,14 @@ def test_accuracy_figures_quoted_in_the_docs_are_what_the_script_prints():
     assert quoted in semantics
     thermostat = re.search(r"thermostat: \d+ switches in 1000 s, largest error (\S+)", out).group(1)
     assert f"({thermostat} at rtol 1e-10" in (ROOT / "docs" / "models.md").read_text()
+
+
+def test_the_limits_table_is_the_code():
+    """docs/dsl.md, "Limits", quotes every constant of hybrid.limits (and the expression depth)."""
+    from hybrid import grammar, limits
+
+    text = (ROOT / "docs" / "dsl.md").read_text().split("## Limits", 1)[1]
+    quoted = dict(re.findall(r"^\| `(MAX_\w+)` \| (\d+) \|", text, flags=re.MULTILINE))
+    actual = {name: getattr(limits, name) for name in dir(limits) if name.startswith("MAX_") and name != "MAX_NUMBER"}
+    actual["MAX_DEPTH"] = grammar.MAX_DEPTH
+    assert {name: int(value) for name, value in quoted.items()} == actual
