@@ -81,8 +81,34 @@ def test_draining_tank_with_an_infinite_jacobian_matches_the_closed_form(method)
     assert np.max(np.abs(traj.x[:, 0] - exact)) < 1e-7
     if method in ("Radau", "BDF"):
         assert traj.stats["jacobian_fallbacks"] >= 1  # said so, in the statistics
+        # the flatter side's quotient: 32 (Radau) and 63 (BDF) steps; the steep side took 4,327
+        assert traj.stats["steps"] < 200, traj.stats
     elif method != "LSODA":  # LSODA uses a Jacobian only while it is in its stiff mode
         assert traj.stats["jacobian_fallbacks"] == 0  # explicit methods never ask for one
+
+
+@pytest.mark.parametrize("method", ["Radau", "BDF"])
+def test_the_jacobian_fallback_evaluates_a_time_dependent_flow_at_its_time(method):
+    """h' = -k (1 + sin(t)/2) sqrt(max(h, 0)): sqrt(h) = 1 - (k/2)(t + (1 - cos t)/2) until it
+    reaches 0 (a mutation study found the fallback's quotients untested off t-independent flows)."""
+    tank = automaton(["h"], [Mode("m", {"h": "-k*(1 + 0.5*sin(t))*sqrt(max(h, 0))"})], params={"k": 1.0}, h=1.0)
+    traj = hybrid.simulate(tank, 4.0, method=method, rtol=1e-10, atol=1e-12)
+    root = np.maximum(1.0 - 0.5 * (traj.t + 0.5 * (1.0 - np.cos(traj.t))), 0.0)
+    assert traj.stats["jacobian_fallbacks"] >= 1
+    assert np.max(np.abs(traj.x[:, 0] - root ** 2)) < 1e-7
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_dense_and_sampled_runs_record_the_discrete_states(method):
+    """With dense_output or t_eval every sample carries the discrete states too (x: the
+    continuous states, then the discrete ones)."""
+    model = automaton(["x"], [Mode("m", {"x": "1"})], [Transition("m", "m", "x >= 1", {"x": "0", "k": "k + 1"})],
+                      discrete=["k"], x=0.0, k=0)
+    for options in ({"dense_output": True}, {"t_eval": np.linspace(0.0, 3.5, 15)}):
+        traj = hybrid.simulate(model, 3.5, method=method, **options)
+        assert traj.x.shape[1] == 2
+        assert np.array_equal(traj.x[:, 1], np.array(traj.j, dtype=float)), (traj.x[:, 1], traj.j)
+        assert traj.j[-1] == 3
 
 
 def test_every_non_finite_message_names_its_function():
