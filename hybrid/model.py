@@ -178,8 +178,10 @@ class Transition:
         if not isinstance(self.source, str) or not isinstance(self.target, str):
             raise ModelError(f"transition: source and target must be mode names, got {limits.shown(repr(self.source))} "
                              f"and {limits.shown(repr(self.target))}")
+        label_text(self.source, "transition: source mode")
+        label_text(self.target, f"transition from '{self.source}': target mode")
         if self.label is not None:
-            label_text(self.label, f"transition '{limits.shown(self.source)} -> {limits.shown(self.target)}': label")
+            label_text(self.label, f"transition '{self.source} -> {self.target}': label")
         name = self.label or f"{self.source} -> {self.target}"
         where = f"transition '{limits.shown(name)}'"
         if self.guard is None:
