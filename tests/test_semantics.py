@@ -99,6 +99,35 @@ def test_the_jacobian_fallback_evaluates_a_time_dependent_flow_at_its_time(metho
 
 
 @pytest.mark.parametrize("method", METHODS)
+def test_time_dependent_flows_and_jacobians_see_their_time(method):
+    """x' = -(1 + t) x from 1: x = exp(-(t + t^2/2)); the flow and its exact Jacobian (-(1 + t))
+    are evaluated at the stepper's time (survivors of a mutation study put None or the state's
+    slot there)."""
+    model = automaton(["x"], [Mode("m", {"x": "-(1 + t)*x"})], x=1.0)
+    traj = hybrid.simulate(model, 2.0, method=method, rtol=1e-10, atol=1e-13)
+    assert np.max(np.abs(traj.x[:, 0] - np.exp(-(traj.t + traj.t ** 2 / 2)))) < 1e-8
+    assert traj.stats["jacobian_fallbacks"] == 0
+
+
+@pytest.mark.parametrize("method", ["Radau", "BDF"])
+def test_every_jacobian_fallback_is_counted(method):
+    """A drained tank refilled to nothing every second: each flow's Jacobian is asked for at
+    h = 0, where it is infinite, so every evaluation is a fallback."""
+    tank = automaton(["h"], [Mode("m", {"h": "-sqrt(max(h, 0))"})],
+                     [Transition("m", "m", "t >= n + 1", {"h": "0", "n": "n + 1"})], discrete=["n"], h=0.0, n=0)
+    traj = hybrid.simulate(tank, 4.5, method=method)
+    assert len(traj.jumps) == 4 and np.all(traj.x[:, 0] == 0.0)
+    assert traj.stats["jacobian_fallbacks"] == traj.stats["njev"] >= 3, traj.stats
+
+
+def test_a_flow_not_finite_at_the_start_names_the_time_mode_and_state():
+    model = automaton(["x"], [Mode("m", {"x": "log(x)"})], x=0.0)
+    with pytest.raises(SimulationError, match="the flow of mode 'm' is not finite") as info:
+        hybrid.simulate(model, 1.0)
+    assert info.value.t == 0.0 and info.value.mode == "m" and info.value.state == {"x": 0.0}
+
+
+@pytest.mark.parametrize("method", METHODS)
 def test_dense_and_sampled_runs_record_the_discrete_states(method):
     """With dense_output or t_eval every sample carries the discrete states too (x: the
     continuous states, then the discrete ones)."""
