@@ -219,8 +219,8 @@ def parameter_vector(automaton: "Automaton", analysis: Analysis, overrides: dict
     for key, value in (overrides or {}).items():
         if key not in values:
             raise ModelError(f"params: unknown parameter '{key}' (known: {', '.join(values) or 'none'})")
-        from .model import _param_value
-        new = _param_value(key, value)
+        from .validate import param_value
+        new = param_value(key, value)
         if isinstance(new, tuple) != isinstance(values[key], tuple) or (
                 isinstance(new, tuple) and len(new) != len(values[key])):
             raise ModelError(f"params: '{key}' must keep its shape (use automaton.with_params to change an array's length)")

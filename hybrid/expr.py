@@ -34,7 +34,7 @@ import numpy as np
 
 from .errors import ModelError
 from .grammar import parse_expression
-from .limits import MAX_EXPRESSION_CHARS, excerpt, shown
+from .limits import MAX_EXPRESSION_CHARS, MAX_NUMBER, excerpt, shown
 from .printing import to_text  # noqa: F401  (part of this module's interface: SX back to text)
 
 #: Functions a model expression may call, with their arity (None: two or more).
@@ -268,7 +268,7 @@ class _Parser:
             if isinstance(node.value, bool):
                 return Const(node.value)
             if isinstance(node.value, (int, float)):
-                if isinstance(node.value, int) and abs(node.value) > 1.7976931348623157e308:
+                if isinstance(node.value, int) and abs(node.value) > MAX_NUMBER:
                     raise self.fail(node, "a number too large for a float")
                 if not math.isfinite(float(node.value)):
                     raise self.fail(node, "non-finite constant")

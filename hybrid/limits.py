@@ -199,9 +199,9 @@ def check_data(data: Any, where: str) -> None:
         if isinstance(value, bool) or value is None or isinstance(value, str):
             continue
         if isinstance(value, int):
-            if abs(value) > MAX_NUMBER or abs(value) >= 10 ** MAX_INTEGER_DIGITS:
-                raise ModelError(f"{where}: {key or 'a value'}: an integer of {len(str(abs(value))) if abs(value) < 10 ** 4000 else 'over 4000'} "
-                                 f"digits, too large for a float")
+            if abs(value) >= 10 ** MAX_INTEGER_DIGITS:  # 10**309 > the largest float
+                digits = len(str(abs(value))) if abs(value) < 10 ** 4000 else "over 4000"  # str() stops at 4300
+                raise ModelError(f"{where}: {key or 'a value'}: an integer of {digits} digits, too large for a float")
         elif isinstance(value, float):
             if not math.isfinite(value):
                 raise ModelError(f"{where}: {key or 'a value'}: {value} is not a finite number")

@@ -222,13 +222,13 @@ class Scanner:
         # full state, derivatives and all); the far-side decisions and the crossing's own point
         # use the full state, the one its truth is read from.
         points: dict[float, tuple[np.ndarray, np.ndarray]] = {t_a: (y_a, R_a), t_b: (y_b, R_b)}
-        states: dict[float, np.ndarray] = {}
+        ys: dict[float, np.ndarray] = {t_a: y_a, t_b: y_b}
         values: dict[float, np.ndarray] = {t_a: R_a[:m], t_b: R_b[:m]}
 
         def at(time: float) -> np.ndarray:
-            y = states.get(time)
+            y = ys.get(time)
             if y is None:
-                y = states[time] = y_of(time)[:nc]
+                y = ys[time] = y_of(time)[:nc]
             return y
 
         def point(time: float) -> tuple[np.ndarray, np.ndarray]:

@@ -27,8 +27,8 @@ from . import limits
 from .errors import ModelError
 from .events import Event, _events  # noqa: F401  (Event is part of the model)
 from .expr import RESERVED, to_text
+from .validate import MAX_PRIORITY, check_count, identifier, label_text, name_list, param_value
 
-ParamValue = float | tuple[float, ...]
 
 
 class FrozenMap(Mapping):
@@ -69,16 +69,21 @@ def _output(value: Any, where: str) -> Any:
     if isinstance(value, Mapping):
         if set(value) != {"foreach", "value"}:
             raise ModelError(f"{where}: an output family is {{'foreach': {{index: array}}, 'value': expression}}")
-        foreach = value["foreach"]
-        if not isinstance(foreach, Mapping) or len(foreach) != 1:
-            raise ModelError(f"{where}: foreach must map one index name to an array parameter or a count")
-        (index, over), = foreach.items()
-        if not isinstance(index, str) or not index.isascii() or not index.isidentifier() or index in RESERVED:
-            raise ModelError(f"{where}: foreach index {limits.shown(repr(index))} is not a usable name")
-        if isinstance(over, bool) or not isinstance(over, (str, int)) or (isinstance(over, int) and over < 0):
-            raise ModelError(f"{where}: foreach '{index}' must range over an array parameter or a count")
-        return FrozenMap({"foreach": FrozenMap({index: over}), "value": to_text(value["value"], where)})
+        return FrozenMap({"foreach": _foreach(value["foreach"], where), "value": to_text(value["value"], where)})
     return to_text(value, where)
+
+
+def _foreach(foreach: Any, where: str) -> FrozenMap:
+    """A family's ``{index: array parameter name or count}``, of one usable index name."""
+    if not isinstance(foreach, Mapping) or len(foreach) != 1:
+        raise ModelError(f"{where}: foreach must map one index name to an array parameter or a count, e.g. {{'j': 'h'}}")
+    (index, over), = foreach.items()
+    if not isinstance(index, str) or not index.isascii() or not index.isidentifier() or index in RESERVED:
+        raise ModelError(f"{where}: foreach index {limits.shown(repr(index))} is not a usable name")
+    if isinstance(over, bool) or not isinstance(over, (str, int)) or (isinstance(over, int) and over < 0):
+        raise ModelError(f"{where}: foreach '{index}' must range over an array parameter name or a count, "
+                         f"got {limits.shown(repr(over))}")
+    return FrozenMap({index: over})
 
 
 def _plain(value: Any) -> Any:
@@ -194,16 +199,7 @@ class Transition:
                              f"{limits.shown(repr(self.priority))}")
         object.__setattr__(self, "priority", int(self.priority))
         if self.foreach is not None:
-            if not isinstance(self.foreach, Mapping) or len(self.foreach) != 1:
-                raise ModelError(f"{where}: foreach must map one index name to an array "
-                                 "parameter or a count, e.g. {'j': 'h'}")
-            (index, over), = self.foreach.items()
-            if not isinstance(index, str) or not index.isascii() or not index.isidentifier() or index in RESERVED:
-                raise ModelError(f"{where}: foreach index {limits.shown(repr(index))} is not a usable name")
-            if isinstance(over, bool) or not isinstance(over, (str, int)) or (isinstance(over, int) and over < 0):
-                raise ModelError(f"{where}: foreach '{index}' must range over an array "
-                                 f"parameter name or a count, got {over!r}")
-            object.__setattr__(self, "foreach", FrozenMap({index: over}))
+            object.__setattr__(self, "foreach", _foreach(self.foreach, where))
 
     @property
     def name(self) -> str:
@@ -220,41 +216,6 @@ class Transition:
         if self.foreach is not None:
             out["foreach"] = dict(self.foreach)
         return out
-
-
-def _param_value(name: str, value: Any) -> ParamValue:
-    where = f"parameter '{name}'"
-    if value is None:
-        raise ModelError(f"{where} has no value")
-    if isinstance(value, bool):
-        raise ModelError(f"{where}: expected a number, got {value!r}")
-    if isinstance(value, (int, float)) or hasattr(value, "__float__") and not isinstance(value, (str, bytes)) \
-            and not hasattr(value, "__len__"):
-        try:
-            number = float(value)
-        except (OverflowError, ValueError, TypeError):
-            raise ModelError(f"{where}: {limits.shown(repr(value))} is not a number a float can hold") from None
-        if not math.isfinite(number):
-            raise ModelError(f"{where}: value {number} is not finite")
-        return number
-    if isinstance(value, (str, bytes, Mapping)):
-        raise ModelError(f"{where}: expected a number or a list of numbers, got {value!r}")
-    try:
-        items = list(value)
-    except TypeError:
-        raise ModelError(f"{where}: expected a number or a list of numbers, got {value!r}") from None
-    out = []
-    for k, item in enumerate(items):
-        if item is None or isinstance(item, (bool, str, bytes)):
-            raise ModelError(f"{where}[{k}]: expected a number, got {item!r}")
-        try:
-            number = float(item)
-        except (TypeError, ValueError, OverflowError):
-            raise ModelError(f"{where}[{k}]: expected a number a float can hold, got {limits.shown(repr(item))}") from None
-        if not math.isfinite(number):
-            raise ModelError(f"{where}[{k}]: value {number} is not finite")
-        out.append(number)
-    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -280,17 +241,17 @@ class Automaton:
 
     def __post_init__(self) -> None:
         label_text(self.name, "automaton name")
-        _count(self.modes, "modes", limits.MAX_MODES)
-        _count(self.transitions, "transitions", limits.MAX_TRANSITIONS)
+        check_count(self.modes, "modes", limits.MAX_MODES)
+        check_count(self.transitions, "transitions", limits.MAX_TRANSITIONS)
         if not isinstance(self.description, str):
             raise ModelError(f"description must be text, got {limits.shown(repr(self.description))}")
-        states = _names(self.states, "states")
-        discrete = _names(self.discrete, "discrete")
+        states = name_list(self.states, "states")
+        discrete = name_list(self.discrete, "discrete")
         object.__setattr__(self, "states", states)
         object.__setattr__(self, "discrete", discrete)
         if not isinstance(self.params, Mapping):
             raise ModelError("params: expected a mapping of name -> value")
-        object.__setattr__(self, "params", FrozenMap({str(k): _param_value(str(k), v) for k, v in self.params.items()}))
+        object.__setattr__(self, "params", FrozenMap({str(k): param_value(str(k), v) for k, v in self.params.items()}))
         modes = tuple(self.modes)
         for m in modes:
             if not isinstance(m, Mode):
@@ -493,56 +454,6 @@ class Automaton:
         return "\n".join(lines)
 
 
-MAX_PRIORITY = 2 ** 31 - 1
-
-
-def _count(items: Any, what: str, limit: int) -> None:
-    """At most ``limit`` modes or transitions, checked before any of them is built."""
-    try:
-        n = len(items)
-    except TypeError:
-        raise ModelError(f"{what}: expected a list, got {limits.shown(repr(items))}") from None
-    if n > limit:
-        raise ModelError(f"{what}: {n} of them, more than the {limit} an automaton may have (hybrid.limits)")
-
-
-def label_text(value: Any, what: str) -> str:
-    """A mode name, label or automaton name: non-empty text without control characters (an
-    ANSI escape in a name would reach every terminal that prints it), at most
-    MAX_NAME_CHARS long."""
-    if not isinstance(value, str) or not value:
-        raise ModelError(f"{what} must be a non-empty string, got {limits.shown(repr(value))}")
-    if len(value) > limits.MAX_NAME_CHARS:
-        raise ModelError(f"{what} '{limits.shown(value)}' is longer than {limits.MAX_NAME_CHARS} characters")
-    if not value.isprintable():
-        raise ModelError(f"{what} '{limits.shown(value)}' holds control characters")
-    return value
-
-
-def identifier(name: str, what: str) -> str:
-    """A state, parameter, output or index name: an ASCII identifier.  Python would read a
-    full-width 'ｘ' as 'x' (NFKC), so non-ASCII names are refused rather than merged."""
-    if not isinstance(name, str) or not name.isascii() or not name.isidentifier() or len(name) > limits.MAX_NAME_CHARS:
-        shown = limits.shown(name if isinstance(name, str) else repr(name))
-        hint = " (only ASCII letters, digits and _)" if isinstance(name, str) and not name.isascii() else ""
-        raise ModelError(f"{what} name '{shown}' is not usable: not an identifier{hint}")
-    return name
-
-
-def _names(values: Sequence[str], where: str) -> tuple[str, ...]:
-    if isinstance(values, str):
-        raise ModelError(f"{where}: expected a list of names, got the string {limits.shown(repr(values))}")
-    if not isinstance(values, (Sequence, set, frozenset)) or isinstance(values, Mapping):
-        raise ModelError(f"{where}: expected a list of names, got {limits.shown(repr(values))}")
-    out = tuple(values)
-    for v in out:
-        if not isinstance(v, str):
-            raise ModelError(f"{where}: expected names, got {limits.shown(repr(v))}")
-        identifier(v, where.rstrip("s") if where == "states" else "discrete state")
-    if len(set(out)) != len(out):
-        dup = sorted({v for v in out if out.count(v) > 1})
-        raise ModelError(f"{where}: duplicate name(s) {', '.join(dup)}")
-    return out
 
 
 def from_dict(data: Mapping[str, Any], where: str = "model") -> Automaton:
@@ -560,7 +471,7 @@ def from_dict(data: Mapping[str, Any], where: str = "model") -> Automaton:
     for key, limit in (("modes", limits.MAX_MODES), ("transitions", limits.MAX_TRANSITIONS)):
         if not isinstance(data.get(key) or [], (list, tuple)):
             raise ModelError(f"{where}: {key}: expected a list of tables, got {limits.shown(repr(data[key]))}")
-        _count(data.get(key) or [], f"{where}: {key}", limit)
+        check_count(data.get(key) or [], f"{where}: {key}", limit)
     modes = []
     for k, m in enumerate(data.get("modes") or []):
         if not isinstance(m, Mapping):

@@ -57,7 +57,7 @@ class ModeRuntime:
             self.scan = Evaluator(comp.step_scan(info.name, self.points), self.Z, self.tol_in)
             rows = (self.points,) + (self.points - 1,) * 4
             self.scan_views = tuple(a.reshape(n, -1) for a, n in zip(self.scan.results, rows))
-        self.direct: Evaluator | None = None  # built on the first flagged step
+        self.flagged_check: Evaluator | None = None  # built on the first flagged step
         self.resets = _Resets(comp, z)
         self.jacobian: Evaluator | None = None
         self.driver: tuple | None = None  # (flow, stepper options), built by the run on first use
@@ -75,9 +75,9 @@ class ModeRuntime:
     def flagged(self) -> tuple[bool, bool, bool]:
         """(status, direct, uncertain) of the step the per-step check just flagged, from
         ``prev`` to the check's own result and ``z`` (hybrid.crossing.step_flagged)."""
-        if self.direct is None:
-            self.direct = Evaluator(self.comp.step_flagged(self.name), self.prev, self.check.out, self.z)
-        status, direct, uncertain = self.direct()
+        if self.flagged_check is None:
+            self.flagged_check = Evaluator(self.comp.step_flagged(self.name), self.prev, self.check.out, self.z)
+        status, direct, uncertain = self.flagged_check()
         return status != 0.0, direct != 0.0, uncertain != 0.0
 
     # ------------------------------------------------------------ truth

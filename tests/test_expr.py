@@ -164,3 +164,17 @@ def test_argmin_takes_the_first_of_equal_elements():
     assert float(ca.evalf(parse_number("min(e, 4)", empty, "t"))) == 4.0
     with pytest.raises(ModelError, match="empty array"):
         parse_number("min(e)", empty, "t")
+
+
+def test_a_long_python_built_sum_prints_as_a_chain_and_reads_back():
+    """SX built in Python prints without recursion, and a left-associative chain prints
+    without nesting parentheses, so that hybrid.grammar (nesting bounded at 64) reads it back."""
+    x, y = symbols("x y")
+    total = x
+    for k in range(5000):
+        total = total + k * y - x / (k + 1)
+    text = to_text(total)
+    assert text.count("(") < 3 * 5000  # parentheses only around products and quotients
+    back = parse(text, Scope(names={"x": x, "y": y}), "sum")
+    assert float(ca.Function("f", [x, y], [back - total])(1.3, 0.7)) == pytest.approx(0.0, abs=1e-6)
+    assert to_text(x - (y - x)) == "x-(y-x)" and to_text((x - y) - x) == "x-y-x"
