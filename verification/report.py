@@ -7,7 +7,7 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-OUTCOMES = ("proved", "not falsified", "falsified", "skipped")
+OUTCOMES = ("proved", "undecided", "not falsified", "falsified", "skipped")
 
 
 @dataclass
@@ -29,6 +29,11 @@ class Finding:
     counterexample: dict[str, float] | None = None
     method: str = ""
     effort: dict[str, int] = field(default_factory=dict)
+    #: For an ``undecided`` proof: the share of the region's volume left, and the largest open boxes.
+    volume_left: float | None = None
+    undecided_boxes: list[dict[str, list[float]]] | None = None
+    #: For a proof: the condition and its boxes (part of the report's certificate).
+    certificate: dict | None = field(default=None, repr=False)
 
     def line(self) -> str:
         parts = [f"[{self.outcome}] {self.check}: {self.subject}"]
@@ -50,6 +55,8 @@ class Report:
 
     title: str
     findings: list[Finding] = field(default_factory=list)
+    #: For proofs: the JSON-ready certificate (verification.check_certificate).
+    certificate: dict | None = field(default=None, repr=False)
 
     @property
     def falsified(self) -> list[Finding]:
@@ -60,8 +67,26 @@ class Report:
         """Nothing was falsified (which is not a proof unless every finding says proved)."""
         return not self.falsified
 
+    @property
+    def proved(self) -> bool:
+        """Every finding was proved (for every point of its region)."""
+        return bool(self.findings) and all(f.outcome == "proved" for f in self.findings)
+
     def to_dict(self) -> dict[str, Any]:
-        return {"title": self.title, "ok": self.ok, "findings": [asdict(f) for f in self.findings]}
+        findings = []
+        for f in self.findings:
+            item = asdict(f)
+            item.pop("certificate")
+            findings.append(item)
+        return {"title": self.title, "ok": self.ok, "findings": findings}
+
+    def save_certificate(self, path) -> None:
+        """Write the certificate as JSON (floats as exact hexadecimal strings)."""
+        from pathlib import Path
+
+        if self.certificate is None:
+            raise ValueError("this report has no certificate (it was not made by a prove_* function)")
+        Path(path).write_text(json.dumps(self.certificate) + "\n")
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, default=float)

@@ -1,0 +1,468 @@
+"""The independent check of a proof certificate (``Report.certificate``).
+
+It shares with the search only the expression compiler (``prove.build_problem`` and
+:mod:`verification.tape`): the boxes are rebuilt from their paths, the tiling of the
+region is checked as a complete binary tree, and every box is re-evaluated here with
+mpmath's interval arithmetic (``mpmath.iv``, directed rounding at ``precision`` bits), not
+with the search's float-and-arb intervals.  Functions mpmath.iv lacks are written through
+ones it has (atan(x) = atan2(x, 1), asin(x) = atan2(x, sqrt(1 - x^2)), tanh(x) =
+1 - 2/(exp(2x) + 1), ...), which is sound, if looser.
+
+>>> import hybrid
+>>> from verification import prove_lyapunov
+>>> lin = hybrid.Automaton("lin", ["x", "y"], {}, [hybrid.Mode("m", {"x": "-x + y", "y": "-x - y"})], [],
+...                        {"mode": "m", "state": {"x": 1.0, "y": 0.0}})
+>>> report = prove_lyapunov(lin, "x**2 + y**2", {"x": (-1, 1), "y": (-1, 1)}, exclude=0.1)
+>>> check_certificate(lin, report.certificate).ok
+True
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+from mpmath import iv
+
+import hybrid
+
+from .tape import Tape, polynomial
+
+_STEP = re.compile(r"(\d+)([LR])")
+
+
+@dataclass
+class CertificateCheck:
+    """``ok``: every condition the certificate claims proved was verified box by box."""
+
+    ok: bool
+    conditions: list[dict[str, Any]] = field(default_factory=list)
+    message: str = ""
+
+    def __str__(self) -> str:
+        lines = [f"certificate {'verified' if self.ok else 'REJECTED'}: {self.message}"]
+        for c in self.conditions:
+            lines.append(f"  [{c['status']}] {c['subject']} ({c['boxes']} boxes)" + (f": {c['problem']}" if c.get("problem") else ""))
+        return "\n".join(lines)
+
+
+def check_certificate(automaton: hybrid.Automaton, certificate: dict, *, precision: int = 120) -> CertificateCheck:
+    """Re-check every box of every proved condition of ``certificate`` (a dict, as
+    ``Report.certificate`` or read back from its JSON) against ``automaton``."""
+    from .prove import CERTIFICATE_FORMAT, build_problem
+
+    if not isinstance(certificate, dict) or certificate.get("format") != CERTIFICATE_FORMAT:
+        return CertificateCheck(False, message="not a proof certificate (format field missing or different)")
+    if certificate.get("fingerprint") != hybrid.fingerprint(automaton):
+        return CertificateCheck(False, message=f"the certificate is for another model (fingerprint differs from "
+                                               f"'{automaton.name}')")
+    view = hybrid.symbolic(automaton)
+    results, ok = [], True
+    old = iv.prec
+    iv.prec = precision
+    try:
+        for condition in certificate.get("conditions", []):
+            spec = condition.get("spec", {})
+            entry = {"subject": spec.get("subject", "?"), "boxes": len(condition.get("leaves", [])), "status": ""}
+            if condition.get("outcome") != "proved":
+                entry["status"] = f"not a proof ({condition.get('outcome')})"
+                results.append(entry)
+                continue
+            try:
+                problem = build_problem(view, spec).problem
+                problem_text = _check_condition(problem, condition["leaves"])
+            except (hybrid.ModelError, KeyError, TypeError, ValueError) as exc:
+                problem_text = f"cannot rebuild the condition: {exc}"
+            entry["status"] = "verified" if problem_text is None else "REJECTED"
+            if problem_text:
+                entry["problem"] = problem_text
+                ok = False
+            results.append(entry)
+    finally:
+        iv.prec = old
+    proved = sum(1 for r in results if r["status"] == "verified")
+    return CertificateCheck(ok, results, f"{proved} of {len(results)} conditions verified box by box")
+
+
+# ------------------------------------------------------------------ tiling
+
+
+def _tiling_problem(paths: list[str]) -> str | None:
+    """None when the paths are the leaves of one complete binary tree of halvings."""
+    root: dict = {}
+    for path in paths:
+        steps = _STEP.findall(path)
+        if "".join(d + s for d, s in steps) != path:
+            return f"malformed box path '{path}'"
+        node = root
+        for dim, side in steps:
+            if node.get("leaf"):
+                return f"box '{path}' lies inside another certified box"
+            if node.setdefault("dim", dim) != dim:
+                return f"box '{path}' halves a box across a different side than its sibling"
+            node = node.setdefault(side, {})
+        if node.get("leaf") or "dim" in node:
+            return f"box '{path}' is listed twice or overlaps smaller boxes"
+        node["leaf"] = True
+    stack = [("", root)]
+    while stack:
+        path, node = stack.pop()
+        if node.get("leaf"):
+            continue
+        if "dim" not in node:
+            return "no box covers the region" if not path else f"nothing covers box '{path}'"
+        for side in "LR":
+            if side not in node:
+                return f"nothing covers box '{path}{node['dim']}{side}'"
+            stack.append((f"{path}{node['dim']}{side}", node[side]))
+    return None
+
+
+def _box(path: str, lower, upper):
+    lo, hi = list(lower), list(upper)
+    for dim, side in _STEP.findall(path):
+        d = int(dim)
+        span = hi[d] - lo[d]
+        mid = lo[d] + span / 2.0 if span != float("inf") else lo[d] / 2.0 + hi[d] / 2.0
+        if side == "L":
+            hi[d] = mid
+        else:
+            lo[d] = mid
+    return lo, hi
+
+
+# ------------------------------------------------------------------ mpmath interval evaluation
+
+
+def _hull(*xs):
+    los = [x.a for x in xs]
+    his = [x.b for x in xs]
+    lo, hi = los[0], his[0]
+    for a in los[1:]:
+        lo = a if a < lo else lo
+    for b in his[1:]:
+        hi = b if b > hi else hi
+    return iv.mpf([lo.a, hi.b])
+
+
+def _truth(x):
+    """True (certainly nonzero), False (exactly 0) or None."""
+    if x is None:
+        return None
+    if x.a == 0 and x.b == 0:
+        return False
+    if x > 0 or x < 0:
+        return True
+    return None
+
+
+def _flag(value):
+    return iv.mpf(1) if value is True else iv.mpf(0) if value is False else iv.mpf([0, 1])
+
+
+def _op(code, x, y):
+    if code == ca.OP_ADD:
+        return x + y
+    if code == ca.OP_SUB:
+        return x - y
+    if code == ca.OP_MUL:
+        return x * y
+    if code in (ca.OP_DIV, ca.OP_INV):
+        num, den = (x, y) if code == ca.OP_DIV else (iv.mpf(1), x)
+        if den.a <= 0 <= den.b:
+            return None
+        return num / den
+    if code == ca.OP_NEG:
+        return -x
+    if code == ca.OP_TWICE:
+        return 2 * x
+    if code == ca.OP_SQ:
+        return x ** 2
+    if code in (ca.OP_POW, ca.OP_CONSTPOW):
+        if y.a == y.b and y.a == int(y.a) and abs(y.a) <= 64:
+            n = int(y.a)
+            if n < 0 and x.a <= 0 <= x.b:
+                return None
+            return x ** n
+        return None if x.a <= 0 else iv.exp(y * iv.log(x))
+    if code == ca.OP_SQRT:
+        return None if x.a < 0 else iv.sqrt(x)
+    if code == ca.OP_EXP:
+        return iv.exp(x)
+    if code == ca.OP_LOG:
+        return None if x.a <= 0 else iv.log(x)
+    if code in (ca.OP_SIN, ca.OP_COS, ca.OP_TAN):
+        return {ca.OP_SIN: iv.sin, ca.OP_COS: iv.cos, ca.OP_TAN: iv.tan}[code](x)
+    if code == ca.OP_ATAN:
+        return iv.atan2(x, iv.mpf(1))
+    if code in (ca.OP_ASIN, ca.OP_ACOS):
+        if x.a < -1 or x.b > 1:
+            return None
+        rest = 1 - x ** 2
+        root = iv.sqrt(iv.mpf([0 if rest.a < 0 else rest.a.a, rest.b.b]))
+        return iv.atan2(x, root) if code == ca.OP_ASIN else iv.atan2(root, x)
+    if code == ca.OP_SINH:
+        return (iv.exp(x) - iv.exp(-x)) / 2
+    if code == ca.OP_COSH:
+        return (iv.exp(x) + iv.exp(-x)) / 2
+    if code == ca.OP_TANH:
+        return 1 - 2 / (iv.exp(2 * x) + 1)
+    if code == ca.OP_FABS:
+        return abs(x)
+    if code == ca.OP_FMIN:
+        return iv.mpf([x.a if x.a < y.a else y.a, x.b if x.b < y.b else y.b])
+    if code == ca.OP_FMAX:
+        return iv.mpf([x.a if x.a > y.a else y.a, x.b if x.b > y.b else y.b])
+    if code == ca.OP_ATAN2:
+        return iv.atan2(x, y)
+    if code == ca.OP_HYPOT:
+        return iv.sqrt(x ** 2 + y ** 2)
+    if code == ca.OP_ASSIGN:
+        return x
+    if code == ca.OP_LT:
+        return _flag(True if x < y else False if x >= y else None)
+    if code == ca.OP_LE:
+        return _flag(True if x <= y else False if x > y else None)
+    if code in (ca.OP_EQ, ca.OP_NE):
+        same = x.a == x.b == y.a == y.b
+        apart = x.b < y.a or y.b < x.a
+        value = True if same else False if apart else None
+        if code == ca.OP_NE and value is not None:
+            value = not value
+        return _flag(value)
+    if code == ca.OP_NOT:
+        t = _truth(x)
+        return _flag(None if t is None else not t)
+    if code in (ca.OP_AND, ca.OP_OR):
+        a, b = _truth(x), _truth(y)
+        if code == ca.OP_AND:
+            return _flag(False if (a is False or b is False) else True if (a and b) else None)
+        return _flag(True if (a is True or b is True) else False if (a is False and b is False) else None)
+    if code == ca.OP_SIGN:
+        def s(v):
+            return 1 if v > 0 else -1 if v < 0 else 0
+        return iv.mpf([s(x.a), s(x.b)])
+    if code in (ca.OP_FLOOR, ca.OP_CEIL):
+        import mpmath
+
+        f = mpmath.floor if code == ca.OP_FLOOR else mpmath.ceil
+        return iv.mpf([f(x.a.a), f(x.b.b)])
+    return None
+
+
+_JUMPING = {ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_NOT, ca.OP_AND, ca.OP_OR, ca.OP_SIGN, ca.OP_FLOOR,
+            ca.OP_CEIL, ca.OP_IF_ELSE_ZERO}
+_BINARY = {ca.OP_ADD, ca.OP_SUB, ca.OP_MUL, ca.OP_DIV, ca.OP_POW, ca.OP_CONSTPOW, ca.OP_FMIN, ca.OP_FMAX,
+           ca.OP_ATAN2, ca.OP_HYPOT, ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_AND, ca.OP_OR}
+
+
+def _evaluate(tape: Tape, box: list) -> tuple[list, bool]:
+    """Outputs as mpmath intervals (None: undefined somewhere on the box) and whether the
+    expression may jump on the box (then no mean-value argument is made)."""
+    w: list = [None] * tape.n_work
+    out: list = [iv.mpf(0)] * tape.n_out
+    jumps = False
+    for code, o, a, b, c in tape.ops:
+        if code == ca.OP_INPUT:
+            w[o] = box[a]
+        elif code == ca.OP_CONST:
+            w[o] = iv.mpf(c)
+        elif code == ca.OP_OUTPUT:
+            out[o] = w[a]
+        elif code == ca.OP_IF_ELSE_ZERO:
+            cond = _truth(w[a])
+            if cond is False:
+                w[o] = iv.mpf(0)
+            elif w[b] is None or w[a] is None:
+                w[o] = None
+            elif cond:
+                w[o] = w[b]
+            else:
+                jumps = True
+                w[o] = _hull(iv.mpf(0), w[b])
+        else:
+            x = w[a]
+            y = w[b] if code in _BINARY else None
+            if x is None or (code in _BINARY and y is None):
+                w[o] = None
+                continue
+            if code == ca.OP_ATAN2 and y.a <= 0 and x.a <= 0 <= x.b:
+                jumps = True
+            try:
+                r = _op(code, x, y)
+            except (ValueError, ZeroDivisionError, OverflowError):
+                r = None
+            if r is not None and not (r.a > -iv.inf and r.b < iv.inf):
+                r = None
+            if code in _JUMPING and r is not None and r.a != r.b:
+                jumps = True
+            w[o] = r
+    return out, jumps
+
+
+def _poly(poly: dict | None, box: list):
+    if poly is None:
+        return None
+    total = iv.mpf(0)
+    for exps, coef in poly.items():
+        term = iv.mpf(coef.numerator) / iv.mpf(coef.denominator)
+        for d, e in enumerate(exps):
+            if e:
+                term = term * box[d] ** e
+        total = total + term
+    return total
+
+
+def _derivative(poly: dict, d: int) -> dict:
+    out: dict = {}
+    for k, c in poly.items():
+        if k[d]:
+            nk = list(k)
+            nk[d] -= 1
+            out[tuple(nk)] = c * k[d]
+    return out
+
+
+def _intersect(x, y):
+    if x is None:
+        return y
+    if y is None:
+        return x
+    lo = x.a if x.a > y.a else y.a
+    hi = x.b if x.b < y.b else y.b
+    return iv.mpf([lo.a, hi.b])
+
+
+# ------------------------------------------------------------------ one condition
+
+
+class _Checker:
+    def __init__(self, problem) -> None:
+        self.p = problem
+        self.poly = polynomial(problem.margin)
+        n = len(problem.names)
+        self.poly_grad = [_derivative(self.poly, d) for d in range(n)] if self.poly is not None else None
+
+    def gradient(self, box: list, centre: list):
+        n = len(box)
+        grads, _ = _evaluate(self.p.gradient, box)
+        if self.poly_grad is not None:
+            grads = [_intersect(g, _poly(pg, box)) for g, pg in zip(grads, self.poly_grad)]
+        hess, jumps = _evaluate(self.p.hessian, box) if self.p.hessian is not None else (None, True)
+        if not jumps:
+            at_centre, _ = _evaluate(self.p.gradient, centre)
+            for i in range(n):
+                if at_centre[i] is None:
+                    continue
+                total = at_centre[i]
+                for j in range(n):
+                    if box[j].a == box[j].b:
+                        continue
+                    hij = hess[i * n + j]
+                    if hij is None:
+                        total = None
+                        break
+                    total = total + hij * (box[j] - centre[j])
+                grads[i] = _intersect(grads[i], total)
+        return grads
+
+    def bound(self, box: list):
+        """An interval holding the margin on the box (None: undefined somewhere)."""
+        (value,), jumps = _evaluate(self.p.margin, box)
+        value = _intersect(value, _poly(self.poly, box))
+        if value is None or jumps:
+            return value
+        centre = [iv.mpf(x.mid) for x in box]
+        (at_centre,), _ = _evaluate(self.p.margin, centre)
+        grads = self.gradient(box, centre)
+        if at_centre is None or any(g is None for g, x in zip(grads, box) if x.a != x.b):
+            return value
+        mvf = at_centre
+        for g, x, c in zip(grads, box, centre):
+            if x.a != x.b:
+                mvf = mvf + g * (x - c)
+        return _intersect(value, mvf)
+
+    def certified(self, value) -> bool:
+        if value is None:
+            return False
+        return bool(value.b < 0) if self.p.strict else bool(value.b <= 0)
+
+    def leaf(self, leaf: list) -> str | None:
+        path, rule, _, faces = leaf
+        lo, hi = _box(path, self.p.lower, self.p.upper)
+        box = [iv.mpf([a, b]) for a, b in zip(lo, hi)]
+        if rule == "excluded":
+            if self.p.ball is None:
+                return f"box '{path}' claims the excluded ball, but the condition has none"
+            centre, radius = self.p.ball
+            dist = sum(((x - c) ** 2 for x, c in zip(box, centre)), iv.mpf(0))
+            return None if dist < iv.mpf(radius) ** 2 else f"box '{path}' is not inside the excluded ball"
+        if rule == "outside":
+            if self.p.domain is None:
+                return f"box '{path}' claims to be outside a domain the condition does not have"
+            values, _ = _evaluate(self.p.domain, box)
+            return None if _tree(self.p.tree, values) is False else f"box '{path}' is not outside the domain"
+        if rule != "bound":
+            return f"box '{path}': unknown rule '{rule}'"
+        for level in faces:
+            centre = [iv.mpf(x.mid) for x in box]
+            grads = self.gradient(box, centre)
+            for d, side in level:
+                g = grads[d]
+                if g is None or not ((side == "R" and g >= 0) or (side == "L" and g <= 0)):
+                    return f"box '{path}': the margin is not monotone in dimension {d} as claimed"
+            box = list(box)
+            for d, side in level:
+                end = box[d].b if side == "R" else box[d].a
+                box[d] = iv.mpf([end, end])
+        value = self.bound(box)
+        if not self.certified(value):
+            shown = "undefined" if value is None else f"up to {float(value.b):.3g}"
+            return f"box '{path}': the margin is {shown} there, not {'< 0' if self.p.strict else '<= 0'}"
+        return None
+
+
+def _tree(tree, values):
+    kind = tree[0]
+    if kind == "rel":
+        g = values[tree[1]]
+        if g is None:
+            return None
+        rel = tree[2]
+        if rel == "le":
+            return True if g <= 0 else False if g > 0 else None
+        if rel == "lt":
+            return True if g < 0 else False if g >= 0 else None
+        eq = True if (g.a == 0 and g.b == 0) else False if (g > 0 or g < 0) else None
+        return eq if rel == "eq" else (None if eq is None else not eq)
+    if kind == "const":
+        return tree[1]
+    if kind == "not":
+        v = _tree(tree[1], values)
+        return None if v is None else not v
+    if kind == "if":
+        c, a, b = _tree(tree[1], values), _tree(tree[2], values), _tree(tree[3], values)
+        return (a if a == b else None) if c is None else (a if c else b)
+    items = [_tree(t, values) for t in tree[1]]
+    if kind == "and":
+        return False if False in items else True if all(v is True for v in items) else None
+    return True if True in items else False if all(v is False for v in items) else None
+
+
+def _check_condition(problem, leaves: list) -> str | None:
+    if not isinstance(leaves, list) or not leaves:
+        return "no boxes"
+    problem_text = _tiling_problem([leaf[0] for leaf in leaves])
+    if problem_text:
+        return problem_text
+    checker = _Checker(problem)
+    for leaf in leaves:
+        problem_text = checker.leaf(leaf)
+        if problem_text:
+            return problem_text
+    return None
+
+
