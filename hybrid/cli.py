@@ -33,7 +33,10 @@ EXAMPLES = {
     "verify": """examples:
   hybrid verify thermostat
   hybrid verify my_model.toml --lyapunov "x**2 + y**2" --region x=-1:1 --region y=-1:1 --json report.json
-  hybrid verify my_model.toml --lyapunov "x**2" --region x=-2:2 --alpha 0.5 --mode m""",
+  hybrid verify my_model.toml --lyapunov "x**2" --region x=-2:2 --alpha 0.5 --mode m
+  hybrid verify bouncing_ball --lyapunov "g*x + v**2/2" --non-strict --region x=0:10 --region v=-15:15 --prove --certificate ball.json
+  hybrid verify bouncing_ball --check-certificate ball.json
+  hybrid verify thermostat --invariant "abs(x - 20) - 2.5" --region x=15:25 --prove""",
     "graph": """examples:
   hybrid graph thermostat --out thermostat.dot
   hybrid graph models/thermostat.toml --out thermostat.png""",
@@ -195,18 +198,65 @@ def cmd_verify(args: argparse.Namespace) -> int:
     import verification
 
     model = _resolve(args.model)
+    if args.check_certificate:
+        from hybrid.limits import json_loads
+
+        try:
+            certificate = json_loads(Path(args.check_certificate).read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise hybrid.ModelError(f"--check-certificate {args.check_certificate}: {exc.strerror}") from None
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise hybrid.ModelError(f"--check-certificate {args.check_certificate}: not a JSON certificate ({exc})") from None
+        result = verification.check_certificate(model, certificate)
+        print(result)
+        return 0 if result.ok else 1
+    for flag in ("certificate", "json", "plot"):
+        target = getattr(args, flag, None)
+        if target and not Path(target).resolve().parent.is_dir():
+            raise hybrid.ModelError(f"--{flag} {target}: the folder does not exist")
+    if args.certificate and not args.prove:
+        raise hybrid.ModelError("--certificate needs --prove (only proofs make certificates)")
     reports = [verification.check_structure(model, samples=args.samples)]
+    region = _parse_region(args.region)
+    if (args.lyapunov or args.invariant) and not region:
+        raise hybrid.ModelError("--lyapunov and --invariant need at least one --region NAME=LOW:HIGH")
+    strict = None if not args.non_strict else False
+    prove_options = {"max_boxes": args.max_boxes, "time_limit": args.time_limit, "workers": args.workers,
+                     "progress": sys.stderr.isatty()}
     if args.lyapunov:
-        region = _parse_region(args.region)
-        if not region:
-            raise hybrid.ModelError("--lyapunov needs at least one --region NAME=LOW:HIGH")
-        reports.append(verification.check_lyapunov(model, args.lyapunov, region, modes=args.mode or None,
-                                                   alpha=args.alpha, starts=args.starts, samples=args.samples))
+        if args.prove:
+            reports.append(verification.prove_lyapunov(model, args.lyapunov, region, modes=args.mode or None,
+                                                       alpha=args.alpha, strict=strict is None, exclude=args.exclude,
+                                                       where=args.where, **prove_options))
+        else:
+            reports.append(verification.check_lyapunov(model, args.lyapunov, region, modes=args.mode or None,
+                                                       alpha=args.alpha, starts=args.starts, samples=args.samples,
+                                                       strict=False if args.non_strict else None,
+                                                       exclude=args.exclude or 1e-3))
+    if args.invariant:
+        if not args.prove:
+            raise hybrid.ModelError("--invariant is a proof: add --prove")
+        reports.append(verification.prove_invariant(model, args.mode or None, args.invariant, region, args.kind,
+                                                    delta=args.delta, band=args.band, where=args.where,
+                                                    **prove_options))
     for report in reports:
         print(report)
     if args.json:
         Path(args.json).write_text(json.dumps([r.to_dict() for r in reports], indent=2, default=float) + "\n")
         print(f"wrote {args.json}")
+    if args.certificate:
+        proofs = [r.certificate for r in reports if r.certificate is not None]
+        combined = dict(proofs[0], conditions=[c for p in proofs for c in p["conditions"]])
+        from hybrid.campaign import atomic_write
+
+        atomic_write(Path(args.certificate), json.dumps(combined) + "\n")
+        print(f"wrote {args.certificate} ({sum(len(c['leaves']) for c in combined['conditions'])} boxes; "
+              f"check it with: hybrid verify {args.model} --check-certificate {args.certificate})")
+    if args.prove:
+        proofs = [f for r in reports[1:] for f in r.findings]
+        if any(f.outcome == "falsified" for f in proofs):
+            return 1
+        return 0 if all(f.outcome == "proved" for f in proofs) and reports[0].ok else 2
     return 1 if any(not r.ok for r in reports) else 0
 
 
@@ -270,7 +320,27 @@ def parser() -> argparse.ArgumentParser:
     ver.add_argument("--region", action="append", default=[], metavar="NAME=LOW:HIGH",
                      help="the box of states searched (repeat for each state)")
     ver.add_argument("--mode", action="append", default=[], help="check only these modes (repeatable)")
-    ver.add_argument("--alpha", type=float, default=0.0, help="require V' <= -alpha V (default: V' < 0)")
+    ver.add_argument("--alpha", type=float, default=0.0, help="require V' <= -alpha V (default: 0, i.e. V' < 0)")
+    ver.add_argument("--non-strict", action="store_true", help="require V' <= 0 (with --alpha: <= -alpha V) "
+                     "instead of < 0, e.g. energy conservation")
+    ver.add_argument("--exclude", type=float, default=0.0,
+                     help="leave out the ball of this radius around the origin of the region's states (default 0; "
+                          "the sampled check uses 1e-3 when 0)")
+    ver.add_argument("--where", metavar="CONDITION", help="restrict the region to where this condition holds")
+    ver.add_argument("--prove", action="store_true",
+                     help="prove by interval branch and bound instead of searching for counterexamples; "
+                          "exit 0 proved, 1 falsified, 2 undecided")
+    ver.add_argument("--invariant", metavar="H", help="prove that {H <= 0} is invariant (with --prove; see --kind)")
+    ver.add_argument("--kind", choices=["sublevel", "level", "attractive"], default="sublevel",
+                     help="for --invariant: {H <= 0} (sublevel), H = 0 in the delta-sense (level), or attractivity "
+                          "of H = 0 on delta <= |H| <= band (default: sublevel)")
+    ver.add_argument("--delta", type=float, default=0.0, help="for --invariant: the band delta (default 0)")
+    ver.add_argument("--band", type=float, default=None, help="for --kind attractive: the outer band (required)")
+    ver.add_argument("--certificate", metavar="FILE", help="with --prove: write the proof certificate (JSON)")
+    ver.add_argument("--check-certificate", metavar="FILE", help="re-check a certificate against the model")
+    ver.add_argument("--max-boxes", type=int, default=100_000, help="proof budget in boxes (default 100000)")
+    ver.add_argument("--time-limit", type=float, default=60.0, help="proof budget in seconds (default 60)")
+    ver.add_argument("--workers", type=int, default=1, help="processes for a proof (default 1)")
     ver.add_argument("--starts", type=int, default=20, help="optimisation starts per condition")
     ver.add_argument("--samples", type=int, default=500, help="Hypothesis samples per condition")
     ver.add_argument("--json", metavar="FILE", help="write the reports as JSON")

@@ -103,3 +103,18 @@ def test_the_limits_table_is_the_code():
     actual = {name: getattr(limits, name) for name in dir(limits) if name.startswith("MAX_") and name != "MAX_NUMBER"}
     actual["MAX_DEPTH"] = grammar.MAX_DEPTH
     assert {name: int(value) for name, value in quoted.items()} == actual
+
+
+def test_proof_figures_quoted_in_the_docs_are_the_benchmark_results():
+    """docs/verification.md quotes results/verification.json (python benchmarks/proofs.py --out ...)."""
+    import json
+
+    figures = json.loads((ROOT / "results" / "verification.json").read_text())
+    text = (ROOT / "docs" / "verification.md").read_text()
+    lib, poly, nav1, nav2 = (figures["libraries"], figures["polynomial"], figures["navigation_1_worker"],
+                             figures["navigation_2_workers"])
+    assert f"{lib['float_arb_us']:.0f} µs per box with floats and arb against" in text
+    assert f"{lib['mpmath_iv_us']:.0f} µs with mpmath.iv ({lib['ratio']:.1f}× slower)" in text
+    assert f"| {poly['boxes']} | {poly['seconds']:.3f} |" in text
+    assert f"| {nav1['boxes']} | {nav1['seconds']:.1f} |" in text and f"| {nav2['boxes']} | {nav2['seconds']:.1f} |" in text
+    assert poly["seconds"] <= 1.0 and nav2["seconds"] <= 60.0  # the issue's targets, on the recorded run

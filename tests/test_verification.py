@@ -95,8 +95,8 @@ def test_shipped_models_pass_the_structural_checks(model):
 def test_structural_checks_catch_broken_models():
     broken = Automaton(
         "broken", ["x"], {},
-        [Mode("start", {"x": "1"}), Mode("orphan", {}), Mode("sink", {"x": "1"}), Mode("end", {}, terminal=True),
-         Mode("loop", {"x": "0"})],
+        [Mode("start", {"x": "1"}), Mode("orphan", {}), Mode("sink", {"x": "1"}, invariant="x <= 5"),
+         Mode("end", {}, terminal=True), Mode("loop", {"x": "0"})],
         [Transition("start", "sink", "x >= 1", label="a"), Transition("start", "loop", "x >= 0.5", label="b"),
          Transition("start", "end", "x >= 0.7", label="c", priority=1),
          Transition("loop", "loop", "x <= 10", {"x": "x + 1"}, label="tick")],
@@ -104,7 +104,9 @@ def test_structural_checks_catch_broken_models():
     report = check_structure(broken, samples=500)
     found = {(f.check, f.outcome) for f in report.findings}
     assert ("reachability", "falsified") in found  # orphan
-    assert ("dead ends", "falsified") in found     # sink
+    assert ("dead ends", "falsified") in found     # sink: its invariant ends the flow, no way out
+    dead = next(f for f in report.findings if f.check == "dead ends")
+    assert "sink" in dead.detail and "flow forever" in dead.detail and "orphan" in dead.detail.split("forever")[1]
     assert ("termination", "falsified") in found   # from sink and loop, no terminal mode
     overlap = next(f for f in report.falsified if f.check == "overlap")
     assert "'a'" in overlap.subject and "'b'" in overlap.subject and overlap.counterexample["x"] >= 1 - 1e-9

@@ -12,7 +12,7 @@ import hybrid
 from models.navigation import random_scenario, run
 from models.navigation.lyapunov import V, inequality17_along, rate_gap
 from models.navigation.model import APPROACH, ATTRACTION, DEPART, build
-from verification import check_lyapunov
+from verification import check_lyapunov, lie_derivative, prove_lyapunov
 
 SCENE = random_scenario(3, seed=4)
 MODEL = build(SCENE)
@@ -43,18 +43,58 @@ def test_V_rate_from_the_flow_is_the_papers_formula(mode, x, y, th, sig, A_v, A_
     assert abs(gap) <= 1e-9 * scale
 
 
-def test_casadi_simplification_does_not_prove_the_identity():
-    # Reported honestly in docs/verification.md: CasADi's simplify leaves the gap as an
-    # expression (the wrap atan2(sin, cos) and the rates), so the identity rests on the
-    # Hypothesis property above (sampled to 1e-9), not on a symbolic proof.
-    assert not ca.simplify(rate_gap(SCENE, ATTRACTION)).is_zero()
+def test_the_sampled_identity_check_has_the_power_to_see_a_wrong_formula():
+    """The property above would fail on a wrong formula: with the adaptive term's sign
+    flipped (V' = -K_p theta_e^2 + G theta_e) the same gap is far from 0 at sampled states."""
+    view, mode = VIEW, ATTRACTION
+    wrong = lie_derivative(MODEL, mode, V) - view.expression(mode, "-Kp*theta_e**2 + G_w*theta_e")
+    fn = ca.Function("wrong", [VIEW.t, VIEW.x, VIEW.symbols["i"], VIEW.symbols["dir"], VIEW.parameters], [wrong])
+    right = GAPS[mode]
+    p = VIEW.parameter_values
+    worst_wrong = worst_right = 0.0
+    for k in range(20):
+        state = dict(MODEL.initial["state"], x=1.0 + 0.8 * k, y=2.0 + 0.5 * k, th=-1.0 + 0.1 * k, A_w=0.3, sig=0.2)
+        xs = [state[s] for s in MODEL.states]
+        worst_wrong = max(worst_wrong, abs(float(fn(0.0, xs, 0, 1, p))))
+        worst_right = max(worst_right, abs(float(right(0.0, xs, 0, 1, p))))
+    assert worst_right <= 1e-9 < 1e-2 < worst_wrong
 
 
-@settings(max_examples=200)
-@given(theta=st.floats(-3, 3).filter(lambda v: abs(v) > 1e-6), G=st.floats(-5, 5), Kp=st.floats(0.1, 10))
-def test_inequality_17_is_exactly_the_decrease_condition(theta, G, Kp):
-    rate = -Kp * theta ** 2 - G * theta
-    assert (rate < 0) == (Kp > -G / theta)
+def test_inequality_17_decides_where_V_decreases_proved_and_falsified():
+    """On the stated regions where (17) holds with margin the model's own V' < 0 is proved
+    (interval branch and bound); where (17) fails a counterexample is found and it is a
+    state where K_p theta_e^2 + G theta_e <= 0, computed from the model's outputs."""
+    from models.navigation.proofs import DECREASE_REGIONS, prove_decrease
+    from verification import check_certificate
+
+    reports = prove_decrease(SCENE, workers=2)
+    for name, report in reports.items():
+        assert report.proved, (name, str(report))
+        assert check_certificate(MODEL, report.certificate).ok
+        region = DECREASE_REGIONS[name]
+        state = dict(MODEL.initial["state"], **{k: (a + b) / 2 for k, (a, b) in region.items()})
+        out = hybrid.evaluate(MODEL, ATTRACTION, state)
+        assert MODEL.params["Kp"] * abs(out["theta_e"]) - abs(out["G_w"]) >= 0.1
+    failing = {"x": (2.0, 18.0), "y": (2.0, 18.0), "th": (-3.0, 3.0), "A_w": (-2.0, 2.0), "sig": (0.0, 1.0)}
+    report = prove_lyapunov(MODEL, V, failing, modes=[ATTRACTION], jumps=False, max_boxes=2000)
+    (finding,) = report.findings
+    assert finding.outcome == "falsified"
+    out = hybrid.evaluate(MODEL, ATTRACTION, dict(MODEL.initial["state"], **finding.counterexample))
+    assert MODEL.params["Kp"] * out["theta_e"] ** 2 + out["G_w"] * out["theta_e"] <= 0
+
+
+def test_the_scaled_field_keeps_its_ellipse_in_the_delta_sense_and_the_printed_one_does_not():
+    from models.navigation.proofs import limit_cycle, prove_limit_cycle
+    from verification import check_certificate
+
+    scaled = limit_cycle("scaled")
+    report = prove_limit_cycle(scaled, delta=0.05)
+    assert report.proved and check_certificate(scaled, report.certificate).ok
+    printed = prove_limit_cycle(limit_cycle("printed"), delta=0.05)
+    level = printed.findings[0]
+    assert level.outcome == "falsified"
+    x, y = level.counterexample["x"], level.counterexample["y"]
+    assert abs(x * x / 4 + y * y - 1) <= 0.05  # on the band, where |h'| > 3 delta
 
 
 def test_V_decreasing_everywhere_is_falsified_where_the_paper_says():

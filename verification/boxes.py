@@ -51,6 +51,8 @@ class Problem:
     tree: tuple | None = None
     ball: tuple[list[float], float] | None = None
     float_check: Callable | None = field(default=None, repr=False)
+    #: g of the domain's equality relations at a point (plain floats), to look for points on h = 0.
+    surface: Callable | None = field(default=None, repr=False)
 
 
 @dataclass
@@ -224,6 +226,67 @@ def _in_ball_point(problem: Problem, point) -> bool:
     return sum((p - c) ** 2 for p, c in zip(point, centre)) < radius ** 2
 
 
+def _violating_corner(problem: Problem, lo, hi):
+    if problem.float_check is None:
+        return None
+    n = len(lo)
+    moving = [d for d in range(n) if lo[d] < hi[d]][:10]
+    for mask in range(2 ** len(moving)):
+        point = list(lo)
+        for bit, d in enumerate(moving):
+            if mask >> bit & 1:
+                point[d] = hi[d]
+        if _in_ball_point(problem, point):
+            continue
+        value, holds = problem.float_check(point)
+        if holds and value == value and not certified(value, problem.strict):
+            return point, value
+    if problem.surface is None:
+        return None
+    centre = [midpoint(a, b) for a, b in zip(lo, hi)]
+    for d in moving:
+        for k in range(len(problem.surface(centre))):
+            point = _on_surface(problem, centre, d, lo[d], hi[d], k)
+            if point is None:
+                continue
+            value, holds = problem.float_check(point)
+            if holds and value == value and not certified(value, problem.strict):
+                return point, value
+    return None
+
+
+def _on_surface(problem: Problem, centre, d, a, b, k):
+    """A float point with the k-th equality relation exactly 0, by bisection along dimension d."""
+    def g(v):
+        point = list(centre)
+        point[d] = v
+        return problem.surface(point)[k]
+    ga, gb = g(a), g(b)
+    if ga == 0.0:
+        b = a
+    elif gb == 0.0:
+        a = b
+    elif not (ga < 0.0) != (gb < 0.0):
+        return None
+    while a != b:
+        mid = midpoint(a, b)
+        if mid in (a, b):
+            break
+        gm = g(mid)
+        if gm == 0.0:
+            a = b = mid
+        elif (gm < 0.0) == (ga < 0.0):
+            a, ga = mid, gm
+        else:
+            b = mid
+    for v in (a, b):
+        if g(v) == 0.0:
+            point = list(centre)
+            point[d] = v
+            return point
+    return None
+
+
 def search(problem: Problem, *, prefix: str = "", max_boxes: int = 100_000, deadline: float | None = None,
            counter=None, tick: Callable[[int], None] | None = None) -> SearchResult:
     """Certify the problem on the box named ``prefix`` (the whole region by default)."""
@@ -263,16 +326,30 @@ def search(problem: Problem, *, prefix: str = "", max_boxes: int = 100_000, dead
             result.leaves.append([path, "bound", bound, faces])
             result.worst_upper = max(result.worst_upper, bound)
             continue
-        centre = [midpoint(a, b) for a, b in zip(lo, hi)]
-        if problem.float_check is not None and not _in_ball_point(problem, centre):
-            value, holds = problem.float_check(centre)
+        # The centre and the two extreme corners in plain floats: the corners reach guards
+        # that hold only on the region's boundary (x <= 0 on x in [0, 10]).
+        found = None
+        for point in ([midpoint(a, b) for a, b in zip(lo, hi)], lo, hi):
+            if problem.float_check is None or _in_ball_point(problem, point):
+                continue
+            value, holds = problem.float_check(point)
             if holds and value == value and not certified(value, problem.strict):
-                result.outcome = "falsified"
-                result.counterexample, result.counter_margin = centre, value
+                found = (list(point), value)
                 break
+        if found is not None:
+            result.outcome = "falsified"
+            result.counterexample, result.counter_margin = found
+            break
         dim = max(range(len(lo)), key=lambda d: (hi[d] - lo[d]) / widths[d] if widths[d] > 0 else -1.0)
         mid = midpoint(lo[dim], hi[dim])
         if not lo[dim] < mid < hi[dim] or (hi[dim] - lo[dim]) <= 1e-12 * widths[dim]:
+            # Too small to halve: a violation here may sit on a measure-zero domain (h = 0
+            # exactly), which only the box's corners can hit.
+            corner = _violating_corner(problem, lo, hi)
+            if corner is not None:
+                result.outcome = "falsified"
+                result.counterexample, result.counter_margin = corner
+                break
             result.undecided.append((path, lo, hi))
             continue
         left_hi, right_lo = list(hi), list(lo)

@@ -98,8 +98,9 @@ def _sampled(finding: Finding, margin_of, strategy, samples: int, seed: int, thr
 def check_lyapunov(automaton: hybrid.Automaton, V: Any, region: Region, modes: Sequence[str] | None = None, *,
                    alpha: float = 0.0, equilibrium: Mapping[str, float] | None = None, exclude: float = 1e-3,
                    starts: int = 20, samples: int = 300, seed: int = 0, jumps: bool = True,
-                   methods: Sequence[str] = ("nlp", "sampling")) -> Report:
-    """For each mode: V' < 0 (``alpha = 0``) or V' <= -alpha V on ``region`` (name -> (lo, hi)
+                   methods: Sequence[str] = ("nlp", "sampling"), strict: bool | None = None) -> Report:
+    """For each mode: V' < 0 (``alpha = 0``) or V' <= -alpha V (``strict=False``: V' <= 0
+    when ``alpha = 0``; by default strict exactly when alpha is 0) on ``region`` (name -> (lo, hi)
     for continuous states; the others at their initial value) minus the ball of radius
     ``exclude`` around ``equilibrium`` (default: the origin of the region's states); for each
     transition out of those modes: V(reset(x)) <= V(x) on its guard within the region.
@@ -118,12 +119,13 @@ def check_lyapunov(automaton: hybrid.Automaton, V: Any, region: Region, modes: S
     report = Report(f"Lyapunov check of V = {hybrid.expr.to_text(V) if not isinstance(V, str) else V} on "
                     f"'{automaton.name}'")
     chosen = [m for m in (modes or view.modes()) if not view.is_terminal(m)]
-    strict = alpha == 0.0
+    strict = (alpha == 0.0) if strict is None else bool(strict)
     threshold = -TOL if strict else TOL
     for mode in chosen:
         V_m = view.expression(mode, V)
         margin = lie_derivative(automaton, mode, V) + alpha * V_m
-        condition = "V' < 0" if strict else f"V' <= -{alpha:g} V"
+        condition = (("V' < 0" if strict else "V' <= 0") if alpha == 0.0 else
+                     (f"V' < -{alpha:g} V" if strict else f"V' <= -{alpha:g} V"))
         numeric = _fix(view, margin, fixed)
         away = ca.sumsqr(x - centre)
         finding = Finding("flow", f"mode '{mode}': {condition}", "not falsified", method=" + ".join(methods))
@@ -148,7 +150,9 @@ def check_lyapunov(automaton: hybrid.Automaton, V: Any, region: Region, modes: S
         if worst > threshold:
             finding.outcome = "falsified"
             finding.counterexample = finding.counterexample or point
-            finding.detail = f"V' {'+ alpha V ' if not strict else ''}= {worst:.6g} there"
+            at = ca.Function("margin", [x], [numeric])([finding.counterexample[n] for n in names]) if names else numeric
+            finding.detail = (f"V'{' + alpha V' if alpha else ''} = {float(at):.6g} at the counterexample"
+                              + (f" (largest seen: {worst:.6g}, at another point)" if finding.counterexample != point else ""))
         report.findings.append(finding)
         if jumps:
             for tr in view.transitions(mode):

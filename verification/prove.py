@@ -233,6 +233,17 @@ def _float_check(compiled: Compiled):
     return check
 
 
+def _surface(compiled: Compiled):
+    """The domain's equality relations' g at a point, or None when it has none."""
+    if compiled.domain is None:
+        return None
+    eqs = [g for g, r in zip(compiled.domain_g, relations(compiled.domain)) if r.kind == "eq"]
+    if not eqs:
+        return None
+    fn = ca.Function("surface", [ca.vertcat(*compiled.xs)], [ca.vertcat(*eqs)])
+    return lambda point: [float(v) for v in np.asarray(fn(point)).reshape(-1)]
+
+
 # ------------------------------------------------------------------ running a condition
 
 
@@ -245,6 +256,7 @@ def _prove_one(view, spec: dict, *, max_boxes: int, time_limit: float, workers: 
         return finding
     problem = compiled.problem
     problem.float_check = _float_check(compiled)
+    problem.surface = _surface(compiled)
     bar = None
     if progress:
         from tqdm import tqdm

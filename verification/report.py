@@ -39,10 +39,11 @@ class Finding:
         parts = [f"[{self.outcome}] {self.check}: {self.subject}"]
         if self.detail:
             parts.append(f"- {self.detail}")
-        if self.worst is not None and math.isfinite(self.worst):
-            parts.append(f"(worst margin {self.worst:.3g})")
         if self.counterexample:
             parts.append("counterexample " + ", ".join(f"{k}={v:.6g}" for k, v in self.counterexample.items()))
+        if self.worst is not None and math.isfinite(self.worst):
+            label = "largest upper bound certified" if self.outcome == "proved" else "largest margin seen"
+            parts.append(f"({label} {self.worst:.3g})")
         if self.method:
             parts.append(f"[{self.method}" + (", " + ", ".join(f"{k} {v}" for k, v in self.effort.items())
                                               if self.effort else "") + "]")

@@ -79,10 +79,17 @@ def check_structure(automaton: hybrid.Automaton, region: dict | None = None, sam
                                    f"unreachable: {', '.join(unreachable)}" if unreachable else
                                    "every mode is reachable in the mode graph (guards not considered)",
                                    method="graph"))
-    dead = [m for m in graph if not graph.nodes[m]["terminal"] and graph.out_degree(m) == 0]
-    report.findings.append(Finding("dead ends", "non-terminal modes without outgoing transitions",
+    # A mode without transitions is a dead end only if its invariant can stop the flow; one
+    # without an invariant flows forever (a pure ODE), which is a run, not a dead end.
+    invariants = {m.name: m.invariant for m in automaton.modes}
+    exits = [m for m in graph if not graph.nodes[m]["terminal"] and graph.out_degree(m) == 0]
+    dead = [m for m in exits if invariants.get(m) is not None]
+    forever = [m for m in exits if invariants.get(m) is None]
+    report.findings.append(Finding("dead ends", "non-terminal modes whose invariant can end the flow with no transition out",
                                    "falsified" if dead else "proved",
-                                   f"dead ends: {', '.join(dead)}" if dead else "none", method="graph"))
+                                   (f"dead ends: {', '.join(dead)}" if dead else "none")
+                                   + (f"; flow forever (no invariant, no transition): {', '.join(forever)}" if forever else ""),
+                                   method="graph"))
     terminals = [m for m in graph if graph.nodes[m]["terminal"]]
     if terminals:
         stuck = [m for m in graph if not graph.nodes[m]["terminal"]

@@ -1,0 +1,223 @@
+"""Sound proofs: interval enclosures, branch and bound, certificates (docs/verification.md, "Proofs")."""
+
+import copy
+import json
+import math
+
+import casadi as ca
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from mpmath import iv
+
+import hybrid
+from models import bouncing_ball, thermostat
+from verification import check_certificate, check_lyapunov, prove_invariant, prove_lyapunov
+from verification.certificate import _evaluate as mp_evaluate
+from verification.intervals import evaluate, point_value
+from verification.tape import compile_tape
+
+LIN = hybrid.Automaton("lin", ["x", "y"], {}, [hybrid.Mode("m", {"x": "-x + y", "y": "-x - y**3"})], [],
+                       {"mode": "m", "state": {"x": 1.0, "y": 0.0}})
+UNSTABLE = hybrid.Automaton("unstable", ["x", "y"], {}, [hybrid.Mode("m", {"x": "x + y", "y": "-x + 0.1*y"})], [],
+                            {"mode": "m", "state": {"x": 1.0, "y": 0.0}})
+
+# Every elementary function of the DSL, with boxes inside its domain.
+EXPRESSIONS = [
+    ("x*y - x/y", (0.5, 3.0)), ("sin(x) + cos(y) + tan(x/4)", (-3.0, 3.0)), ("exp(x) - log(y)", (0.1, 3.0)),
+    ("sqrt(x) + sqrt(max(y, 0))", (0.0, 3.0)), ("asin(x/3) + acos(y/3) + atan(x*y)", (-3.0, 3.0)),
+    ("atan2(y, x)", (0.1, 3.0)), ("atan2(y, x)", (-3.0, 3.0)), ("sinh(x) + cosh(y) - tanh(x*y)", (-3.0, 3.0)),
+    ("abs(x - y) + sign(x) + floor(y) + ceil(x)", (-3.0, 3.0)), ("min(x, y) * max(x, 2*y)", (-3.0, 3.0)),
+    ("hypot(x, y) + x**2 + y**3 - x**4", (-3.0, 3.0)), ("x**2.5 + y**-2 + x**y", (0.2, 3.0)),
+    ("(x if x > y else y**2) + (1 if x >= 0 and y < 1 else -1)", (-3.0, 3.0)), ("x**2 - 2*x*y + y**2", (-3.0, 3.0)),
+]
+
+
+def _compiled(text):
+    model = hybrid.Automaton("e", ["x", "y"], {}, [hybrid.Mode("m", {"x": "0", "y": "0"})], [],
+                             {"mode": "m", "state": {"x": 0.0, "y": 0.0}})
+    view = hybrid.symbolic(model)
+    expr = view.expression("m", text)
+    xs = [view.symbols["x"], view.symbols["y"]]
+    return compile_tape(xs, [expr]), ca.Function("f", [ca.vertcat(*xs)], [expr])
+
+
+@settings(max_examples=40, deadline=None)
+@given(case=st.sampled_from(EXPRESSIONS), data=st.data())
+def test_every_enclosure_holds_the_exact_value_of_every_point_of_its_box(case, data):
+    """The search's float-and-arb enclosure and the checker's mpmath one both contain the
+    value at points of the box, computed at 200 bits by the checker's evaluator."""
+    text, (low, high) = case
+    tape, _ = _compiled(text)
+    corners = [sorted(data.draw(st.tuples(st.floats(low, high), st.floats(low, high)))) for _ in range(2)]
+    lo, hi = [c[0] for c in corners], [c[1] for c in corners]
+    out_lo, out_hi, _ = evaluate(tape, lo, hi)
+    old = iv.prec
+    iv.prec = 200
+    try:
+        box_mp, _ = mp_evaluate(tape, [iv.mpf([a, b]) for a, b in zip(lo, hi)])
+        for _ in range(5):
+            point = [data.draw(st.floats(a, b)) for a, b in zip(lo, hi)]
+            (exact,), _ = mp_evaluate(tape, [iv.mpf(p) for p in point])
+            if exact is None:  # undefined at the point (a jump's own edge, say): then not finite on the box
+                assert out_lo[0] != out_lo[0] or exact is None
+                continue
+            if out_lo[0] == out_lo[0]:
+                assert out_lo[0] <= exact.a and exact.b <= out_hi[0], (text, lo, hi, point)
+            if box_mp[0] is not None:
+                assert box_mp[0].a <= exact.a and exact.b <= box_mp[0].b
+    finally:
+        iv.prec = old
+
+
+def test_an_enclosure_is_nan_where_the_float_function_is_undefined_somewhere():
+    tape, _ = _compiled("sqrt(x) + log(y)")
+    assert math.isnan(evaluate(tape, [-1.0, 1.0], [1.0, 2.0])[0][0])
+    assert math.isnan(evaluate(tape, [1.0, -1.0], [2.0, 2.0])[0][0])
+    assert not math.isnan(evaluate(tape, [0.0, 1.0], [1.0, 2.0])[0][0])
+
+
+def test_exact_identities_stay_exact_at_a_point():
+    tape, _ = _compiled("9.81*x*y - y*x*9.81")
+    (value,) = point_value(tape, [0.3, -1.7])
+    assert value.is_zero()
+
+
+def test_a_stable_linear_system_is_proved_and_its_certificate_checks():
+    report = prove_lyapunov(LIN, "x**2 + y**2", {"x": (-1, 1), "y": (-1, 1)}, exclude=0.1)
+    assert report.proved
+    assert check_certificate(LIN, json.loads(json.dumps(report.certificate))).ok
+
+
+def test_an_unstable_system_is_falsified_at_a_point_checked_in_floats():
+    report = prove_lyapunov(UNSTABLE, "x**2 + y**2", {"x": (-1, 1), "y": (-1, 1)}, exclude=0.1)
+    (finding,) = report.findings
+    assert finding.outcome == "falsified"
+    x, y = finding.counterexample["x"], finding.counterexample["y"]
+    assert 2 * x * (x + y) + 2 * y * (-x + 0.1 * y) >= 0 and x * x + y * y >= 0.01
+
+
+def test_a_budget_too_small_leaves_the_proof_undecided_with_the_volume_left():
+    report = prove_lyapunov(LIN, "x**2 + y**2", {"x": (-1, 1), "y": (-1, 1)}, exclude=0.1, max_boxes=9)
+    (finding,) = report.findings
+    assert finding.outcome == "undecided"
+    assert 0 < finding.volume_left <= 1 and finding.undecided_boxes
+    assert not check_certificate(LIN, report.certificate).conditions[0]["status"] == "verified"
+
+
+def test_the_ball_conserves_energy_in_flight_and_loses_it_at_a_bounce():
+    ball = bouncing_ball.build()
+    region = {"x": (0, 10), "v": (-15, 15)}
+    report = prove_lyapunov(ball, "g*x + v**2/2", region, strict=False)
+    assert [f.outcome for f in report.findings] == ["proved", "proved"]
+    assert check_certificate(ball, report.certificate).ok
+    strict = prove_lyapunov(ball, "g*x + v**2/2", region, jumps=False)
+    assert strict.findings[0].outcome == "falsified"  # V' = 0: conserved, not decreasing
+    bouncy = ball.with_params(e=1.2)
+    grows = prove_lyapunov(bouncy, "g*x + v**2/2", region, strict=False)
+    assert [f.outcome for f in grows.findings] == ["proved", "falsified"]
+    ce = grows.findings[1].counterexample
+    assert ce["x"] <= 0 and ce["v"] < 0  # on the guard
+
+
+def test_the_thermostat_band_is_invariant_and_a_band_inside_the_hysteresis_is_not():
+    model = thermostat.build()
+    low, high, delta = model.params["low"], model.params["high"], 0.5
+    mid, half = (low + high) / 2, (high - low) / 2 + delta
+    report = prove_invariant(model, None, f"abs(x - {mid}) - {half}", {"x": (low - 5, high + 5)})
+    assert report.proved and len(report.findings) == 4
+    assert check_certificate(model, report.certificate).ok
+    inside = prove_invariant(model, None, f"abs(x - {mid}) - {half - 1}", {"x": (low - 5, high + 5)})
+    flows = [f for f in inside.findings if f.check == "invariance"]
+    assert [f.outcome for f in flows] == ["falsified", "falsified"]
+    assert sorted(f.counterexample["x"] for f in flows) == [mid - half + 1, mid + half - 1]
+
+
+def _proved_ball():
+    ball = bouncing_ball.build()
+    report = prove_lyapunov(ball, "g*x + v**2/2", {"x": (0, 10), "v": (-15, 15)}, strict=False)
+    lin = prove_lyapunov(LIN, "x**2 + y**2", {"x": (-1, 1), "y": (-1, 1)}, exclude=0.1)
+    return ball, report.certificate, lin.certificate
+
+
+def test_a_corrupted_certificate_is_rejected():
+    ball, good, lin = _proved_ball()
+    assert check_certificate(ball, good).ok and check_certificate(LIN, lin).ok
+
+    def broken(change, base=lin):
+        cert = copy.deepcopy(base)
+        change(cert)
+        return cert
+
+    cases = {
+        "a box removed": broken(lambda c: c["conditions"][0]["leaves"].pop(3)),
+        "a box listed twice": broken(lambda c: c["conditions"][0]["leaves"].append(c["conditions"][0]["leaves"][0])),
+        "a box's claim changed": broken(lambda c: c["conditions"][0]["leaves"][0].__setitem__(1, "excluded")),
+        "a box moved": broken(lambda c: c["conditions"][0]["leaves"][0].__setitem__(0, c["conditions"][0]["leaves"][0][0][:-1] + ("L" if c["conditions"][0]["leaves"][0][0][-1] == "R" else "R"))),
+        "a stricter claim": broken(lambda c: c["conditions"][0]["spec"].__setitem__("strict", True), good),
+        "a wider region": broken(lambda c: c["conditions"][0]["spec"]["region"].__setitem__("x", [-3.0, 3.0])),
+        "no exclusion": broken(lambda c: c["conditions"][0]["spec"].__setitem__("exclude", 0.0)),
+    }
+    for name, cert in cases.items():
+        model = ball if cert["automaton"] == "bouncing_ball" else LIN
+        assert not check_certificate(model, cert).ok, name
+    assert not check_certificate(ball.with_params(e=1.2), good).ok  # another model
+    assert not check_certificate(ball, {"format": "other"}).ok
+
+
+def test_the_cli_proves_writes_and_rechecks_a_certificate(tmp_path):
+    import subprocess
+
+    out = tmp_path / "ball.json"
+    run = subprocess.run(["hybrid", "verify", "bouncing_ball", "--lyapunov", "g*x + v**2/2", "--non-strict",
+                          "--region", "x=0:10", "--region", "v=-15:15", "--prove", "--certificate", str(out)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "2 proved" in run.stdout and out.exists()
+    check = subprocess.run(["hybrid", "verify", "bouncing_ball", "--check-certificate", str(out)],
+                           capture_output=True, text=True)
+    assert check.returncode == 0 and "2 of 2 conditions verified" in check.stdout
+    cert = json.loads(out.read_text())
+    cert["conditions"][1]["spec"]["strict"] = True
+    cert["conditions"][0]["spec"]["strict"] = True
+    out.write_text(json.dumps(cert))
+    bad = subprocess.run(["hybrid", "verify", "bouncing_ball", "--check-certificate", str(out)],
+                         capture_output=True, text=True)
+    assert bad.returncode == 1 and "REJECTED" in bad.stdout
+    undecided = subprocess.run(["hybrid", "verify", "thermostat", "--invariant", "abs(x - 20) - 2.5", "--region",
+                                "x=15:25", "--prove", "--max-boxes", "3"], capture_output=True, text=True)
+    assert undecided.returncode == 2 and "undecided" in undecided.stdout
+
+
+def test_a_pure_ode_is_not_a_dead_end_and_non_strict_decrease_can_be_asked_for(tmp_path):
+    import subprocess
+
+    model = tmp_path / "ode.toml"
+    model.write_text('name = "ode"\nstates = ["x", "y"]\n[initial]\nmode = "m"\nstate = { x = 1.0, y = 0.0 }\n'
+                     '[[modes]]\nname = "m"\nflow = { x = "y", y = "-x" }\n')
+    run = subprocess.run(["hybrid", "verify", str(model), "--lyapunov", "x**2 + y**2", "--non-strict",
+                          "--region", "x=-1:1", "--region", "y=-1:1", "--samples", "50", "--starts", "3"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout
+    assert "[proved] dead ends" in run.stdout and "flow forever" in run.stdout
+    strict = subprocess.run(["hybrid", "verify", str(model), "--lyapunov", "x**2 + y**2", "--alpha", "0",
+                             "--region", "x=-1:1", "--region", "y=-1:1", "--samples", "50", "--starts", "3"],
+                            capture_output=True, text=True)
+    assert strict.returncode == 1 and "V' < 0" in strict.stdout
+
+
+def test_a_counterexample_is_quoted_with_its_own_margin():
+    report = check_lyapunov(UNSTABLE, "x**2 + y**2", {"x": (-1, 1), "y": (-1, 1)}, starts=3, samples=50)
+    finding = report.falsified[0]
+    x, y = finding.counterexample["x"], finding.counterexample["y"]
+    value = 2 * x * (x + y) + 2 * y * (-x + 0.1 * y)
+    assert f"{value:.6g} at the counterexample" in finding.detail
+
+
+def test_bad_regions_are_named():
+    with pytest.raises(hybrid.ModelError, match="unbounded"):
+        prove_lyapunov(LIN, "x**2", {"x": (-math.inf, 1), "y": (0, 1)})
+    with pytest.raises(hybrid.ModelError, match="'z' is not a state"):
+        prove_lyapunov(LIN, "x**2", {"z": (0, 1)})
+    with pytest.raises(hybrid.ModelError, match="low 2.0 above high 1.0"):
+        prove_lyapunov(LIN, "x**2", {"x": (2, 1)})
