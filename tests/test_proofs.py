@@ -221,3 +221,37 @@ def test_bad_regions_are_named():
         prove_lyapunov(LIN, "x**2", {"z": (0, 1)})
     with pytest.raises(hybrid.ModelError, match="low 2.0 above high 1.0"):
         prove_lyapunov(LIN, "x**2", {"x": (2, 1)})
+
+
+@settings(max_examples=300, deadline=None)
+@given(a=st.floats(-1e6, 1e6, allow_subnormal=False), b=st.floats(-1e6, 1e6, allow_subnormal=False),
+       op=st.sampled_from(["+", "-", "*", "/", "sqrt"]))
+def test_the_rounded_operations_enclose_the_exact_rational_result(a, b, op):
+    """IEEE rounding to nearest can land on either side of the exact result: the
+    enclosure of an operation on two floats must hold the exact rational value."""
+    from fractions import Fraction
+
+    from verification.intervals import _add, _div, _mul, _sqrt, _sub
+
+    fa, fb = Fraction(a), Fraction(b)
+    if op == "sqrt":
+        lo, hi = _sqrt(abs(a), abs(a))
+        assert Fraction(lo) ** 2 <= abs(fa) <= Fraction(hi) ** 2
+        return
+    if op == "/" and b == 0:
+        return
+    f = {"+": _add, "-": _sub, "*": _mul, "/": _div}[op]
+    exact = {"+": fa + fb, "-": fa - fb, "*": fa * fb, "/": fa / fb if b else None}[op]
+    lo, hi = f(a, a, b, b)
+    assert Fraction(lo) <= exact <= Fraction(hi)
+
+
+def test_a_jump_in_the_margin_is_not_smoothed_over_by_the_mean_value_form():
+    """V = x with x' = 1 for x > 0 and -1 otherwise: V' < 0 fails on (0, 1].  The
+    derivative of the if-else is 0 everywhere, so a mean-value form taken across the
+    jump (at the centre 0, where V' = -1) would 'prove' it."""
+    model = hybrid.Automaton("jump", ["x"], {}, [hybrid.Mode("m", {"x": "1 if x > 0 else -1"})], [],
+                             {"mode": "m", "state": {"x": 0.0}})
+    report = prove_lyapunov(model, "x", {"x": (-1, 1)})
+    (finding,) = report.findings
+    assert finding.outcome == "falsified" and finding.counterexample["x"] > 0

@@ -154,8 +154,10 @@ def _log(lo, hi):
 def _sqrt(lo, hi):
     if lo < 0.0:
         return NAN, NAN
+    # Correctly rounded, so one float outward encloses the root (a float test of
+    # low * low == lo would itself be rounded, and was wrong for 17).
     low, high = math.sqrt(lo), math.sqrt(hi)
-    return (low if low * low == lo else max(0.0, _dn(low))), (high if high * high == hi else _up(high))
+    return (0.0 if lo == 0.0 else max(0.0, _dn(low))), (0.0 if hi == 0.0 else _up(high))
 
 
 def _periodic(method, lo, hi):
