@@ -256,7 +256,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
         proofs = [f for r in reports[1:] for f in r.findings]
         if any(f.outcome == "falsified" for f in proofs):
             return 1
-        return 0 if all(f.outcome == "proved" for f in proofs) and reports[0].ok else 2
+        return 0 if all(f.outcome == "proved" for f in proofs) and reports[0].ok else 3
     return 1 if any(not r.ok for r in reports) else 0
 
 
@@ -329,7 +329,7 @@ def parser() -> argparse.ArgumentParser:
     ver.add_argument("--where", metavar="CONDITION", help="restrict the region to where this condition holds")
     ver.add_argument("--prove", action="store_true",
                      help="prove by interval branch and bound instead of searching for counterexamples; "
-                          "exit 0 proved, 1 falsified, 2 undecided")
+                          "exit 0 proved, 1 falsified, 3 undecided (2 is a usage or model error)")
     ver.add_argument("--invariant", metavar="H", help="prove that {H <= 0} is invariant (with --prove; see --kind)")
     ver.add_argument("--kind", choices=["sublevel", "level", "attractive"], default="sublevel",
                      help="for --invariant: {H <= 0} (sublevel), H = 0 in the delta-sense (level), or attractivity "

@@ -186,7 +186,7 @@ def test_the_cli_proves_writes_and_rechecks_a_certificate(tmp_path):
     assert bad.returncode == 1 and "REJECTED" in bad.stdout
     undecided = subprocess.run(["hybrid", "verify", "thermostat", "--invariant", "abs(x - 20) - 2.5", "--region",
                                 "x=15:25", "--prove", "--max-boxes", "3"], capture_output=True, text=True)
-    assert undecided.returncode == 2 and "undecided" in undecided.stdout
+    assert undecided.returncode == 3 and "undecided" in undecided.stdout
 
 
 def test_a_pure_ode_is_not_a_dead_end_and_non_strict_decrease_can_be_asked_for(tmp_path):
