@@ -12,7 +12,7 @@ import hybrid
 from models.navigation import random_scenario, run
 from models.navigation.lyapunov import V, inequality17_along, rate_gap
 from models.navigation.model import APPROACH, ATTRACTION, DEPART, build
-from verification import check_lyapunov, lie_derivative, prove_lyapunov
+from verification import check_lyapunov, prove_lyapunov
 
 SCENE = random_scenario(3, seed=4)
 MODEL = build(SCENE)
@@ -45,18 +45,20 @@ def test_V_rate_from_the_flow_is_the_papers_formula(mode, x, y, th, sig, A_v, A_
 
 def test_the_sampled_identity_check_has_the_power_to_see_a_wrong_formula():
     """The property above would fail on a wrong formula: with the adaptive term's sign
-    flipped (V' = -K_p theta_e^2 + G theta_e) the same gap is far from 0 at sampled states."""
-    view, mode = VIEW, ATTRACTION
-    wrong = lie_derivative(MODEL, mode, V) - view.expression(mode, "-Kp*theta_e**2 + G_w*theta_e")
-    fn = ca.Function("wrong", [VIEW.t, VIEW.x, VIEW.symbols["i"], VIEW.symbols["dir"], VIEW.parameters], [wrong])
-    right = GAPS[mode]
-    p = VIEW.parameter_values
+    flipped (V' = -K_p theta_e^2 + G theta_e) the same gap is far from 0 at sampled states,
+    while the paper's is within 1e-9."""
+
+    def gap_at(formula, state):
+        expr = rate_gap(SCENE, ATTRACTION, formula=formula)
+        free = ca.symvar(expr)  # evaluated by symbol name: no reliance on a shared symbol table
+        values = {**MODEL.params, **state, "t": 0.0, "i": 0, "dir": 1}
+        return float(ca.Function("gap", free, [expr])(*[values[str(s)] for s in free]))
+
     worst_wrong = worst_right = 0.0
-    for k in range(20):
-        state = dict(MODEL.initial["state"], x=1.0 + 0.8 * k, y=2.0 + 0.5 * k, th=-1.0 + 0.1 * k, A_w=0.3, sig=0.2)
-        xs = [state[s] for s in MODEL.states]
-        worst_wrong = max(worst_wrong, abs(float(fn(0.0, xs, 0, 1, p))))
-        worst_right = max(worst_right, abs(float(right(0.0, xs, 0, 1, p))))
+    for k in range(10):
+        state = dict(MODEL.initial["state"], x=1.0 + 1.6 * k, y=2.0 + 0.9 * k, th=-1.0 + 0.2 * k, A_w=0.3, sig=0.2)
+        worst_wrong = max(worst_wrong, abs(gap_at("-Kp*theta_e**2 + G_w*theta_e", state)))
+        worst_right = max(worst_right, abs(gap_at("-Kp*theta_e**2 - G_w*theta_e", state)))
     assert worst_right <= 1e-9 < 1e-2 < worst_wrong
 
 

@@ -23,11 +23,12 @@ V = "0.5*theta_e**2"
 PAPER_RATE = "-Kp*theta_e**2 - G_w*theta_e"  # eq. (15)-(16): V' = -K_p theta_e^2 - G theta_e
 
 
-def rate_gap(scenario: Scenario, mode: str, adaptive: bool = True, safety: bool = True) -> ca.SX:
-    """V' derived symbolically from the automaton's flow minus the paper's formula."""
+def rate_gap(scenario: Scenario, mode: str, adaptive: bool = True, safety: bool = True,
+             formula: str = PAPER_RATE) -> ca.SX:
+    """V' derived symbolically from the automaton's flow minus ``formula`` (the paper's)."""
     model = build(scenario, adaptive=adaptive, safety=safety)
     view = hybrid.symbolic(model)
-    return lie_derivative(model, mode, V) - view.expression(mode, PAPER_RATE)
+    return lie_derivative(model, mode, V) - view.expression(mode, formula)
 
 
 def inequality17_along(results: list[NavigationResult], spacing: float = 0.02) -> dict[str, float]:
