@@ -477,3 +477,40 @@ def test_solver_statistics_are_those_of_solve_ivp(method):
     assert traj.stats["steps"] == len(reference.t) - 1
     assert (traj.nfev, traj.njev, traj.nlu) == (reference.nfev, reference.njev, reference.nlu)
     assert traj.nfev > 0 and (method == "RK45" or method == "LSODA" or traj.nlu > 0)
+
+
+def test_the_mode_argument_starts_the_run_in_that_mode():
+    """Found by mutmut (simulate's ``mode`` passed as None survived): started idle at 20 degrees,
+    the room cools towards T_amb: x(t) = T_amb + (20 - T_amb) exp(-a t) until x = low."""
+    model = thermostat.build()
+    p = model.params
+    traj = hybrid.simulate(model, 2.0, x0={"x": 20.0}, mode="idle", t_eval=[2.0], rtol=1e-11, atol=1e-12)
+    assert traj.mode[0] == "idle" and not traj.jumps
+    expected = p["T_amb"] + (20.0 - p["T_amb"]) * math.exp(-p["a"] * 2.0)
+    assert abs(traj.x[-1][0] - expected) <= 1e-8
+
+
+def test_the_zeno_horizon_option_reaches_the_detector():
+    """Found by mutmut (zeno_horizon dropped survived): a wider horizon declares Zeno after
+    fewer impacts, and every impact before it is the closed form's."""
+    ball = bouncing_ball.build()
+    counts = {}
+    for horizon in (None, 1e-2, 1e-1):
+        traj = hybrid.simulate(ball, 10.0, zeno_horizon=horizon)
+        assert traj.status == 1  # zeno
+        counts[horizon] = len(traj.jumps)
+    assert counts[1e-1] < counts[1e-2] < counts[None]
+
+
+def test_defaults_keep_no_dense_output_show_no_progress_and_stop_at_10000_jumps(capfd):
+    """Found by mutmut (dense_output=True, progress=True and max_jumps=10001 as defaults
+    survived): the documented defaults are behaviour, so they are tested as behaviour."""
+    ball = bouncing_ball.build()
+    traj = hybrid.simulate(ball, 1.0)
+    with pytest.raises(ValueError, match="no dense output"):
+        traj.resample(0.1)
+    assert capfd.readouterr().err == ""
+    clock = Automaton("clock", ["c"], {}, [Mode("m", {"c": "1"})],
+                      [Transition("m", "m", "c >= 0.001", {"c": "0"}, label="tick")], {"mode": "m", "state": {"c": 0.0}})
+    many = hybrid.simulate(clock, 20.0, method="RK23")
+    assert len(many.jumps) == 10_000 and many.message and "jump" in many.message
