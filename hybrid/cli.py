@@ -43,6 +43,21 @@ EXAMPLES = {
 }
 
 
+NAVIGATE_FIELDS = """One run of the navigation architecture on a random environment (start (1, 1), target (19, 19)).
+
+printed fields:
+  outcome             reached (at the target, no collision), collided (the body was touched at
+                      some point, whether or not the run then reached the target), timeout
+                      (t-final passed) or stuck (the run ended otherwise, e.g. a solver error)
+  reached             at the target without any collision (a collided run is never reached)
+  time to target [s]  when the target was reached (nan otherwise)
+  I_v, I_w            total variation of the applied v and w: the flow integral of |v'| (|w'|)
+                      plus every jump of the applied control (eq. 19)
+  min clearance [m]   smallest distance from the robot's body to an obstacle body (< 0: collision)
+  switches            adaptation events (controller, obstacle or phase changes)
+  path length [m]     length of the path travelled"""
+
+
 def _resolve(model: str) -> hybrid.Automaton:
     path = Path(model)
     if path.suffix.lower() in (".toml", ".json") or path.exists():
@@ -112,10 +127,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_navigate(args: argparse.Namespace) -> int:
     from models.navigation import random_scenario, run
+    from models.navigation.scenario import rules_params
 
-    scenario = random_scenario(args.obstacles, args.seed)
+    if args.obstacles < 0:
+        raise hybrid.ModelError(f"--obstacles {args.obstacles}: the number of obstacles is 0 or more")
+    if not (args.t_final > 0 and args.t_final < float("inf")):
+        raise hybrid.ModelError(f"--t-final {args.t_final}: the run's duration must be a positive number of seconds")
+    if args.plot and not Path(args.plot).resolve().parent.is_dir():
+        raise hybrid.ModelError(f"--plot {args.plot}: the folder does not exist")
+    scenario = random_scenario(args.obstacles, args.seed, params=rules_params(args.rules))
     result = run(scenario, adaptive=not args.no_adaptive, safety=not args.no_safety, t_final=args.t_final)
-    options = (f"{args.obstacles} obstacles, seed {args.seed}, adaptive function "
+    options = (f"{args.obstacles} obstacles, seed {args.seed}, {args.rules} rules, adaptive function "
                f"{'off' if args.no_adaptive else 'on'}, safety mode {'off' if args.no_safety else 'on'}")
     print(f"navigation   {options}")
     rows = [("outcome", result.outcome), ("reached", result.reached),
@@ -148,9 +170,10 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         raise hybrid.ModelError("give --workers or --scheduler, not both")
     rows = campaign(args.runs, args.obstacles, args.seed, args.workers, not args.no_safety, args.t_final,
                     out=args.out, scheduler=args.scheduler, moving=args.moving, compare=args.compare,
-                    force=args.force)
+                    force=args.force, rules=args.rules)
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
-                                       "safety": not args.no_safety, "moving": args.moving, "compare": args.compare},
+                                       "safety": not args.no_safety, "moving": args.moving, "compare": args.compare,
+                                       "rules": args.rules},
                       LABELS[args.compare]))
     print(f"wrote {args.out}/runs.csv, table.csv, table.json, table.txt, histograms.png")
     return 0
@@ -266,12 +289,16 @@ def parser() -> argparse.ArgumentParser:
     sub = top.add_subparsers(dest="command", required=True)
 
     nav = sub.add_parser("navigate", help="the main job: one navigation run on an embedded default scene",
-                         epilog=EXAMPLES["navigate"], formatter_class=argparse.RawDescriptionHelpFormatter)
-    nav.add_argument("--obstacles", type=int, default=10)
+                         description=NAVIGATE_FIELDS, epilog=EXAMPLES["navigate"],
+                         formatter_class=argparse.RawDescriptionHelpFormatter)
+    nav.add_argument("--obstacles", type=int, default=10, help="obstacles in the random environment (default 10)")
     nav.add_argument("--seed", type=int, default=1, help="the random environment (default 1)")
+    nav.add_argument("--rules", choices=["safe", "paper"], default="safe",
+                     help="safe: avoid the obstacle whose influence ellipse is nearest (default); paper: the one "
+                          "whose centre is nearest, as the spec says (the reproduction)")
     nav.add_argument("--no-adaptive", action="store_true", help="without the adaptive function")
     nav.add_argument("--no-safety", action="store_true", help="without the safety mode")
-    nav.add_argument("--t-final", type=float, default=200.0)
+    nav.add_argument("--t-final", type=float, default=200.0, help="longest run, in seconds (default 200)")
     nav.add_argument("--plot", metavar="PNG", help="write the path, coloured by mode")
     nav.set_defaults(run=cmd_navigate)
 
@@ -292,6 +319,8 @@ def parser() -> argparse.ArgumentParser:
                       help="output directory: resumable; refused if started with other parameters")
     camp.add_argument("--force", action="store_true",
                       help="start afresh in an output directory started with other parameters")
+    camp.add_argument("--rules", choices=["safe", "paper"], default="safe",
+                      help="safe: avoid the nearest influence ellipse (default); paper: the spec's nearest centre")
     camp.set_defaults(run=cmd_campaign)
 
     figs = sub.add_parser("figures", help="regenerate every figure of the docs",

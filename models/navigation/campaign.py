@@ -27,9 +27,9 @@ from hybrid.campaign import atomic_write, run_campaign
 from ..plotting import save_figure
 from .model import build
 from .run import run
-from .scenario import random_scenario
+from .scenario import DEFAULT_RULES, RULES, random_scenario, rules_params
 
-FIELDS = ["run", "seed", "n_obstacles", "variant", "adaptive", "planned", "safety", "outcome", "reached", "collided", "time_to_target",
+FIELDS = ["run", "seed", "n_obstacles", "rules", "variant", "adaptive", "planned", "safety", "outcome", "reached", "collided", "time_to_target",
           "I_v", "I_w", "min_clearance", "path_length", "switches", "negative_v_fraction", "termination"]
 
 
@@ -43,11 +43,12 @@ def variant(row: dict[str, Any]) -> bool:
 
 
 def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float = 0.0,
-             compare: str = "adaptive") -> list[dict[str, Any]]:
+             compare: str = "adaptive", rules: str = DEFAULT_RULES) -> list[dict[str, Any]]:
     """One environment (seed), run twice: with and without the adaptive function
     (``compare="adaptive"``), planned and reactive (``"planned"``), or on perceived and on
-    known obstacles (``"perceived"``), the last two with the adaptive function."""
-    scenario = random_scenario(n_obstacles, seed, moving=moving)
+    known obstacles (``"perceived"``), the last two with the adaptive function; under the
+    rule set ``rules`` (``"safe"`` or ``"paper"``, scenario.RULES)."""
+    scenario = random_scenario(n_obstacles, seed, moving=moving, params=rules_params(rules))
     rows = []
     for side in (True, False):
         adaptive, planned = (side, False) if compare == "adaptive" else (True, side and compare == "planned")
@@ -58,33 +59,33 @@ def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: 
         else:
             result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final, planned=planned)
         row = {k: v for k, v in result.row().items() if k in FIELDS}
-        row.update(seed=seed, n_obstacles=n_obstacles, variant=side, adaptive=adaptive, planned=planned,
-                   safety=safety)
+        row.update(seed=seed, n_obstacles=n_obstacles, rules=rules, variant=side, adaptive=adaptive,
+                   planned=planned, safety=safety)
         rows.append(row)
     return rows
 
 
 def _pair(k: int, seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float,
-          compare: str) -> list[dict[str, Any]]:
+          compare: str, rules: str = DEFAULT_RULES) -> list[dict[str, Any]]:
     """Run k of a campaign: the environment of seed ``seed + k``."""
-    rows = run_pair(seed + k, n_obstacles, safety, t_final, moving, compare)
+    rows = run_pair(seed + k, n_obstacles, safety, t_final, moving, compare, rules)
     for row in rows:
         row["run"] = k
     return rows
 
 
-def structure(n_obstacles: int, seed: int, safety: bool, moving: float) -> str:
+def structure(n_obstacles: int, seed: int, safety: bool, moving: float, rules: str = DEFAULT_RULES) -> str:
     """The fingerprint of the automaton of the campaign's first environment, with the
     adaptive function: it changes when the model does, so a campaign folder is never
     resumed with runs of another model."""
-    scenario = random_scenario(n_obstacles, seed, moving=moving)
+    scenario = random_scenario(n_obstacles, seed, moving=moving, params=rules_params(rules))
     return hybrid.fingerprint(build(scenario, adaptive=True, safety=safety))
 
 
 def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | None = None, safety: bool = True,
              t_final: float = 200.0, out: str | Path | None = None, progress: bool = True,
              scheduler: str | Any | None = None, moving: float = 0.0,
-             compare: str = "adaptive", force: bool = False) -> list[dict[str, Any]]:
+             compare: str = "adaptive", force: bool = False, rules: str = DEFAULT_RULES) -> list[dict[str, Any]]:
     """Run k uses the environment of seed ``seed + k``.  Rows come back sorted by
     (run, adaptive), so the result does not depend on ``workers`` (default: all cores) or
     on the scheduler.  With ``out`` (a directory), the campaign is kept there
@@ -96,7 +97,9 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
     to run on instead of the local process pool.  ``moving``: the share of moving obstacles
     (``random_scenario(..., moving=...)``).  ``compare``: ``"adaptive"`` (with / without the
     adaptive function), ``"planned"`` (the planned mode against the reactive one) or
-    ``"perceived"``."""
+    ``"perceived"``.  ``rules``: ``"safe"`` (the default) or ``"paper"`` (scenario.RULES)."""
+    if rules not in RULES:
+        raise hybrid.ModelError(f"campaign: rules are one of {', '.join(RULES)}, not {rules!r}")
     if compare not in LABELS:
         raise hybrid.ModelError(f"campaign: compare is one of {', '.join(LABELS)}, not {compare!r}")
     for name, value in (("n_obstacles", n_obstacles), ("seed", seed)):
@@ -107,11 +110,11 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
     if not (isinstance(moving, (int, float)) and 0.0 <= moving <= 1.0):
         raise hybrid.ModelError(f"campaign: moving is a share between 0 and 1, not {moving!r}")
     parameters = {"study": "navigation", "n_obstacles": n_obstacles, "seed": seed, "safety": bool(safety),
-                  "t_final": float(t_final), "moving": float(moving), "compare": compare}
+                  "t_final": float(t_final), "moving": float(moving), "compare": compare, "rules": rules}
     if out is not None:
-        parameters["model"] = structure(n_obstacles, seed, safety, moving)
+        parameters["model"] = structure(n_obstacles, seed, safety, moving, rules)
     task = partial(_pair, seed=seed, n_obstacles=n_obstacles, safety=safety, t_final=t_final, moving=moving,
-                   compare=compare)
+                   compare=compare, rules=rules)
     pairs = run_campaign(task, n_runs, parameters=parameters, out=out, workers=workers, scheduler=scheduler,
                          progress=progress, force=force,
                          desc=f"{n_obstacles} obstacles, safety {'on' if safety else 'off'}")
@@ -283,15 +286,19 @@ def main(argv: list[str] | None = None) -> None:
                              "obstacles (the last two with AF)")
     parser.add_argument("--out", default="results/study", help="output directory (resumable)")
     parser.add_argument("--force", action="store_true", help="start afresh in a folder started with other parameters")
+    parser.add_argument("--rules", choices=sorted(RULES), default=DEFAULT_RULES,
+                        help="safe: avoid the nearest influence ellipse (default); paper: the spec's nearest centre")
     args = parser.parse_args(argv)
     safety = not args.no_safety
     try:
         rows = campaign(args.runs, args.obstacles, args.seed, args.workers, safety, args.t_final, out=args.out,
-                        scheduler=args.scheduler, moving=args.moving, compare=args.compare, force=args.force)
+                        scheduler=args.scheduler, moving=args.moving, compare=args.compare, force=args.force,
+                        rules=args.rules)
     except hybrid.ModelError as exc:
         raise SystemExit(f"error: {exc}") from None
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
-                                       "safety": safety, "moving": args.moving, "compare": args.compare},
+                                       "safety": safety, "moving": args.moving, "compare": args.compare,
+                                       "rules": args.rules},
                       LABELS[args.compare]))
 
 

@@ -75,7 +75,8 @@ def _family(value: str) -> dict:
     return {"foreach": {"k": "oh"}, "value": value}
 
 
-def _obstacle_outputs(sensor: bool, avoiding: bool, goal: tuple[str, str] = ("xT", "yT")) -> dict:
+def _obstacle_outputs(sensor: bool, avoiding: bool, goal: tuple[str, str] = ("xT", "yT"),
+                      choice: str = "centre") -> dict:
     """Per-obstacle geometry (output families over k) and the choice of the
     obstacle to avoid (Algorithm 1): the closest constrained one.  An obstacle
     becomes constrained when seg <= 1 - hyst and, once avoided, stays so until
@@ -104,14 +105,17 @@ def _obstacle_outputs(sensor: bool, avoiding: bool, goal: tuple[str, str] = ("xT
         "xO": _family(f"((x - cx[k])*({gx} - cx[k]) + (y - cy[k])*({gy} - cy[k]))/hypot({gx} - cx[k], {gy} - cy[k])"),
         "yO": _family(f"((y - cy[k])*({gx} - cx[k]) - (x - cx[k])*({gy} - cy[k]))/hypot({gx} - cx[k], {gy} - cy[k])"),
     }
-    perceived = " and D[k]*(1 - 1/sqrt(px[k]**2 + py[k]**2)) <= sensor" if sensor else ""
+    # Distance from the robot to the influence ellipse along the ray from its centre (< 0 inside).
+    out["E"] = _family("D[k]*(1 - 1/sqrt(px[k]**2 + py[k]**2))")
+    perceived = " and E[k] <= sensor" if sensor else ""
+    near = "D[k]" if choice == "centre" else "E[k]"
     if avoiding:
         # The avoided obstacle i keeps its place until another is closer by hyst_d: without
         # it, a robot equidistant from two overlapping obstacles slides along their bisector,
         # switching at every instant (Filippov sliding: Zeno chattering).
-        engage, distance = "1 - (0 if abs(k - i) < 0.5 else hyst)", "D[k] + (0 if abs(k - i) < 0.5 else hyst_d)"
+        engage, distance = "1 - (0 if abs(k - i) < 0.5 else hyst)", f"{near} + (0 if abs(k - i) < 0.5 else hyst_d)"
     else:
-        engage, distance = "1 - hyst", "D[k]"
+        engage, distance = "1 - hyst", near
     out["cand"] = _family(f"{distance} if seg[k] <= {engage}{perceived} else {BIG!r}")
     out["Dmin"] = f"min(cand, {BIG!r})"
     out["nearest"] = "argmin(cand)"
@@ -176,6 +180,9 @@ def _flow(extra: dict | None = None, sampled: bool = False) -> dict:
 
 
 MAX_WAYPOINTS = 16
+#: Runs start at t = 0 (run.py simulates from 0): a switch chain at this instant applies the
+#: first control rather than changing one.
+T_START = 0.0
 
 
 def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
@@ -207,7 +214,7 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
         "first": {"dd": f"-(({gx} - x)*xd + ({gy} - y)*yd)/hypot({gx} - x, {gy} - y)"},
         "second": {},
     }
-    attraction_outputs = {**goal_outputs, **_obstacle_outputs(sensor, False, goal), **_control_outputs(
+    attraction_outputs = {**goal_outputs, **_obstacle_outputs(sensor, False, goal, p.choice), **_control_outputs(
         f"atan2({gy} - y, {gx} - x)", f"hypot({gx} - x, {gy} - y)", _target_direction(goal), attraction_rates,
         "Tmax", sampled)}
 
@@ -231,7 +238,7 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
                       "dd": "((x - ho)*(xd - hd) + (y - ko)*(yd - kd))/d"},
             "second": {"xedd": "c_i*xdd + s_i*ydd", "yedd": "-s_i*xdd + c_i*ydd"},
         }
-        return {**goal_outputs, **_obstacle_outputs(sensor, True, goal), **own,
+        return {**goal_outputs, **_obstacle_outputs(sensor, True, goal, p.choice), **own,
                 **_control_outputs("atan2(F1, F0) + Om", "d", field_exprs, rates, safety_T, sampled)}
 
     modes = [
@@ -248,13 +255,20 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
     for mode in (ATTRACTION, APPROACH, DEPART):
         transitions.append(hybrid.Transition(mode, REACHED, "dT <= RT", priority=5, label="target reached"))
         # The parameter-adaptation block, at the instant of the event, in the new mode.
-        adapt_v = {"A_v": "v_pre - v_nom" if adaptive else "0", "A_w": "0", "sig": "0", "t0": "t", "adapt": "2"}
-        adapt_w = {"A_w": "w_pre - w" if adaptive else "0", "adapt": "0"}
+        # A chain at t = 0 replaces a control that was never applied: there is nothing to
+        # smooth and no jump of the applied control to count (docs/navigation.md, "Start").
+        applied = f"t > {T_START!r}"
+        adapt_v = {"A_v": f"(v_pre - v_nom if {applied} else 0)" if adaptive else "0", "A_w": "0", "sig": "0",
+                   "t0": "t", "adapt": "2"}
+        adapt_w = {"A_w": f"(w_pre - w if {applied} else 0)" if adaptive else "0", "adapt": "0"}
         if not sampled:
             # The applied control jumps here (by zero with the adaptive function); sampled, it
             # only changes at the next sample, which counts the jump.
-            adapt_v["I_v"] = "I_v + abs(v_nom + " + ("(v_pre - v_nom)" if adaptive else "0") + " - v_pre)"
-            adapt_w["I_w"] = "I_w + abs(w + " + ("(w_pre - w)" if adaptive else "0") + " - w_pre)"
+            # (Resets read the state before the jump: the new A is written out, not read.)
+            new_v = "v_nom + (v_pre - v_nom)" if adaptive else "v_nom"
+            new_w = "w + (w_pre - w)" if adaptive else "w"
+            adapt_v["I_v"] = f"I_v + (abs({new_v} - v_pre) if {applied} else 0)"
+            adapt_w["I_w"] = f"I_w + (abs({new_w} - w_pre) if {applied} else 0)"
         transitions.append(hybrid.Transition(mode, mode, "abs(adapt - 1) < 0.5", priority=4, label="adapt v",
                                              reset=adapt_v))
         transitions.append(hybrid.Transition(mode, mode, "abs(adapt - 2) < 0.5", priority=4, label="adapt w",

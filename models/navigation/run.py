@@ -72,20 +72,21 @@ def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final:
     except hybrid.SimulationError as exc:
         traj = exc.trajectory
         traj.termination, traj.message = "error", str(exc)
-    reached = traj.final_mode == REACHED
+    at_target = traj.final_mode == REACHED
     end = traj.final_state
     switches = sum(1 for jp in traj.jumps if jp.label not in ADAPT_LABELS + ("sample", "next waypoint")
                    and jp.target != REACHED)
     _, clear = clearance(scenario, traj)
     min_clearance = float(np.min(clear)) if len(clear) else math.inf
     collided = min_clearance < 0
+    reached = at_target and not collided  # a collided run is not a success, wherever it ends
     v = traj.output("v_app")
     flowing = np.isfinite(v)
     dt = np.diff(traj.t)
     neg = float(np.sum(dt[(v[:-1] < 0) & flowing[:-1]]) / traj.t[-1]) if traj.t[-1] > 0 else 0.0
     if collided:
         outcome = "collided"
-    elif reached:
+    elif at_target:
         outcome = "reached"
     elif traj.termination == "t_final":
         outcome = "timeout"

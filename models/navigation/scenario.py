@@ -67,12 +67,31 @@ class Params:
     switch_distance: float = 0.05  # another obstacle must be closer by this to take over, m (our choice)
     waypoint_radius: float = 0.5  # planned mode: the next waypoint is taken within this distance, m
     field: str = "scaled"     # limit-cycle field: "scaled" (default) or "printed" (eq. 7-8 as printed)
+    # Which constrained obstacle to avoid: the closest "centre" (the spec's rule, §4) or the
+    # closest influence "ellipse" (distance to its boundary along the ray from the centre).
+    choice: str = "centre"
 
     def __post_init__(self) -> None:
         if self.field not in ("scaled", "printed"):
             raise ValueError("Params.field must be 'scaled' or 'printed'")
+        if self.choice not in ("centre", "ellipse"):
+            raise ValueError("Params.choice must be 'centre' or 'ellipse'")
         if not self.xi < self.p * self.margin:
             raise ValueError("Params: xi must stay below p * margin, so that the orbit lies where T(d) > 0")
+
+
+#: Rule sets of the architecture: ``paper`` is the spec's (the reproduction), ``safe`` avoids
+#: the obstacle whose influence ellipse is nearest instead of the one whose centre is
+#: (docs/navigation.md, "The safe rules"): zero collisions in the 1000-environment study.
+RULES: dict[str, dict[str, Any]] = {"paper": {"choice": "centre"}, "safe": {"choice": "ellipse"}}
+DEFAULT_RULES = "safe"
+
+
+def rules_params(rules: str, params: "Params | None" = None) -> "Params":
+    """The parameters of a rule set (on top of ``params``, default the spec's)."""
+    if rules not in RULES:
+        raise ValueError(f"rules are one of {', '.join(RULES)}, not {rules!r}")
+    return replace(params or Params(), **RULES[rules])
 
 
 @dataclass(frozen=True)
