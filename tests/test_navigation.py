@@ -80,7 +80,9 @@ def test_adaptive_function_makes_controls_continuous():
     for result, continuous in ((with_af, True), (without, False)):
         traj = result.trajectory
         v, w = traj.output("v"), traj.output("w")
-        jumps = [(abs(v[after] - v[before]), abs(w[after] - w[before])) for before, after, _ in events(traj)]
+        # A chain at t = 0 applies the first control rather than changing one: nothing to smooth.
+        jumps = [(abs(v[after] - v[before]), abs(w[after] - w[before])) for before, after, jp in events(traj)
+                 if jp.t > 0]
         assert len(jumps) >= 3
         if continuous:
             assert max(max(dv, dw) for dv, dw in jumps) < 1e-6
@@ -88,7 +90,7 @@ def test_adaptive_function_makes_controls_continuous():
             assert max(dw for _, dw in jumps) > 1e-2
     # Eq. (3): the first amplitude is the applied control before minus the new nominal control.
     traj = with_af.trajectory
-    before, after, first = events(traj)[0]
+    before, after, first = next(chain for chain in events(traj) if chain[2].t > 0)
     adapt_v = next(jp for jp in traj.jumps if jp.label == "adapt v" and jp.t == first.t)
     assert adapt_v.post["A_v"] == pytest.approx(traj.output("v")[before] - traj.output("v_nom")[after], abs=1e-12)
     adapt_w = next(jp for jp in traj.jumps if jp.label == "adapt w" and jp.t == first.t)
