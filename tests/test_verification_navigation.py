@@ -157,3 +157,28 @@ def test_falsify_finds_and_shrinks_a_collision_without_the_safety_mode():
     # A small scene (three obstacles after shrinking, docs/verification.md) that really collides.
     assert result.falsified and len(result.counterexample.obstacles) <= 3
     assert run(result.counterexample, safety=False).collided
+
+
+def test_the_safe_rules_survive_a_collision_search_that_breaks_the_papers():
+    """issue 12: verification.falsify over scenes near the line, pairs of bodies closer than the
+    robot's diameter and random environments finds a collision with the paper's rules, not with
+    the safe ones (a derandomized few here; 2,000 by hand: docs/scripts/falsify_safety.py),
+    and the recorded shrunk two-obstacle collision does not happen under the safe rules."""
+    import json
+    from pathlib import Path
+
+    from models.navigation.scenario import Scenario, rules_params
+    from models.navigation.strategies import narrow_gaps, scenes_to_falsify
+    from verification import falsify
+
+    def never_collides(rules):
+        choice = rules_params(rules).choice
+        return lambda scene: not run(scene.with_params(choice=choice), t_final=150.0).collided
+
+    paper = falsify(never_collides("paper"), narrow_gaps(), max_examples=200)
+    assert paper.falsified and run(paper.counterexample).collided
+    safe = falsify(never_collides("safe"), scenes_to_falsify(), max_examples=30)
+    assert not safe.falsified and safe.examples == 30
+    record = json.loads((Path(__file__).parent.parent / "models/navigation/collision_scene.json").read_text())
+    scene = Scenario.from_dict(record["scenario"])
+    assert run(scene).collided and not run(scene.with_params(choice="ellipse")).collided

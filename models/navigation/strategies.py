@@ -56,3 +56,38 @@ def scenarios(draw, n_obstacles: int | tuple[int, int] = (1, 10), box: tuple[flo
         obstacles.append(o)
     assume(not any(bodies_overlap(p, q) for k, p in enumerate(obstacles) for q in obstacles[k + 1:]))
     return Scenario(obstacles=tuple(obstacles))
+
+
+@st.composite
+def narrow_gaps(draw, max_pairs: int = 2) -> Scenario:
+    """1..max_pairs pairs of round obstacles near the start-target line whose bodies are
+    closer to each other than the robot's diameter (a gap of 0.02 to 0.6 m, 2 R_R = 0.6):
+    the robot cannot pass between them, which is where the paper's rules collide.  The
+    pairs do not overlap each other, and no influence ellipse holds the start or target."""
+    from .scenario import influence_contains
+
+    base = Scenario()
+    obstacles: list[Obstacle] = []
+    for _ in range(draw(st.integers(1, max_pairs))):
+        along = draw(st.floats(0.25, 0.75))
+        across = draw(st.floats(-1.5, 1.5))
+        r1, r2 = draw(st.floats(0.4, 1.2)), draw(st.floats(0.4, 1.2))
+        gap = draw(st.floats(0.02, 0.6))
+        angle = draw(st.floats(0, 2 * math.pi))
+        h1, k1 = 1 + 18 * along + across / math.sqrt(2), 1 + 18 * along - across / math.sqrt(2)
+        far = r1 + r2 + gap
+        pair = [Obstacle(round(h1, 3), round(k1, 3), round(r1, 3), round(r1, 3)),
+                Obstacle(round(h1 + far * math.cos(angle), 3), round(k1 + far * math.sin(angle), 3),
+                         round(r2, 3), round(r2, 3))]
+        obstacles.extend(pair)
+    for o in obstacles:
+        assume(not influence_contains(o, base.params, *base.start[:2]))
+        assume(not influence_contains(o, base.params, *base.target))
+    assume(not any(bodies_overlap(p, q) for k, p in enumerate(obstacles) for q in obstacles[k + 1:]))
+    return Scenario(obstacles=tuple(obstacles))
+
+
+def scenes_to_falsify() -> st.SearchStrategy:
+    """What the safety property is searched over (issue 12): scenes near the line, narrow
+    gaps, and the spec's random environments (1-10 obstacles)."""
+    return st.one_of(scenes_near_the_line(), narrow_gaps(), scenarios())
