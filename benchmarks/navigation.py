@@ -3,6 +3,7 @@
     python benchmarks/navigation.py                # one 10-obstacle run, and 1 / 10 / 100 obstacles
     python benchmarks/navigation.py --study        # also the whole study: 2 x 1000 runs on all cores
     python benchmarks/navigation.py --jacobian     # also exact against finite-difference Jacobian
+    python benchmarks/navigation.py --rules        # only the safe rules against the paper's, side by side
 
 Medians over seeds; the machine is shared and noisy.
 """
@@ -30,7 +31,12 @@ def main() -> None:
     parser.add_argument("--study", action="store_true")
     parser.add_argument("--jacobian", action="store_true",
                         help="also time the exact and the finite-difference Jacobian side by side")
+    parser.add_argument("--rules", action="store_true",
+                        help="only time the safe rules against the paper's, side by side (issue 12: <= 1.10)")
     args = parser.parse_args()
+    if args.rules:
+        rules_ratio(args.seeds)
+        return
 
     print("one run, 10 obstacles, adaptive function and safety mode on (LSODA, rtol 1e-7)")
     warm, _ = timed(lambda: run(random_scenario(10, 10_000)))  # builds the CasADi functions once
@@ -71,6 +77,31 @@ def main() -> None:
         elapsed, rows = timed(lambda: campaign(1000, 10, seed=0))
         print(f"  {elapsed:.1f} s end to end")
         print(format_table(summarize(rows)))
+
+
+def rules_ratio(seeds: int) -> None:
+    """Per-run cost of the safe rules against the paper's: each seed run under both, in
+    alternating order, in this process; the median of the per-seed ratios and the ratio of
+    the medians.  The paths differ (that is the point), so the time per solver sample is
+    reported as well."""
+    from models.navigation.scenario import rules_params
+
+    for rules in ("safe", "paper"):  # build (and cache) both automata before timing
+        run(random_scenario(10, 10_000, params=rules_params(rules)))
+    rows = []
+    for seed in tqdm(range(seeds), desc="safe against paper", leave=False):
+        order = ("safe", "paper") if seed % 2 == 0 else ("paper", "safe")
+        timing = {}
+        for rules in order:
+            elapsed, result = timed(lambda r=rules: run(random_scenario(10, seed, params=rules_params(r))))
+            timing[rules] = (elapsed, len(result.trajectory.t))
+        rows.append(timing)
+    ratio = statistics.median(r["safe"][0] / r["paper"][0] for r in rows)
+    medians = {k: statistics.median(r[k][0] for r in rows) for k in ("safe", "paper")}
+    per_sample = statistics.median((r["safe"][0] / r["safe"][1]) / (r["paper"][0] / r["paper"][1]) for r in rows)
+    print(f"safe against paper rules, 10 obstacles, {seeds} seeds: median per-seed ratio {ratio:.3f}, "
+          f"ratio of medians {medians['safe'] / medians['paper']:.3f} ({1e3 * medians['safe']:.1f} against "
+          f"{1e3 * medians['paper']:.1f} ms), per solver sample {per_sample:.3f}")
 
 
 if __name__ == "__main__":

@@ -23,16 +23,18 @@ import numpy as np
 from .scenario import Scenario
 
 
-def _influence(scenario: Scenario):
+def _influence(scenario: Scenario, clearance: float | None = None):
     p = scenario.params
-    return [(o.h, o.k, o.A + p.R_R + p.margin, o.B + p.R_R + p.margin, o.omega) for o in scenario.obstacles]
+    grow = p.R_R + p.margin if clearance is None else clearance
+    return [(o.h, o.k, o.A + grow, o.B + grow, o.omega) for o in scenario.obstacles]
 
 
-def segments_clear(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def segments_clear(scenario: Scenario, a: np.ndarray, b: np.ndarray, clearance: float | None = None) -> np.ndarray:
     """For segments a[k] -> b[k] (arrays (n, 2)): True where no influence ellipse is met
-    (the distance from each ellipse's centre to the segment, in its scaled frame, exceeds 1)."""
+    (the distance from each ellipse's centre to the segment, in its scaled frame, exceeds 1).
+    ``clearance``: grow the bodies by this instead of R_R + margin."""
     clear = np.ones(len(a), dtype=bool)
-    for h, k, ai, bi, om in _influence(scenario):
+    for h, k, ai, bi, om in _influence(scenario, clearance):
         c, s = math.cos(om), math.sin(om)
         pa = np.column_stack([(c * (a[:, 0] - h) + s * (a[:, 1] - k)) / ai, (-s * (a[:, 0] - h) + c * (a[:, 1] - k)) / bi])
         pb = np.column_stack([(c * (b[:, 0] - h) + s * (b[:, 1] - k)) / ai, (-s * (b[:, 0] - h) + c * (b[:, 1] - k)) / bi])
@@ -44,19 +46,22 @@ def segments_clear(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.ndarr
     return clear
 
 
-def visibility_graph(scenario: Scenario, per_obstacle: int = 16, inflate: float = 0.05) -> nx.Graph:
-    """The graph: nodes are (x, y) tuples; node attribute ``kind`` is start, target or corner."""
+def visibility_graph(scenario: Scenario, per_obstacle: int = 16, inflate: float = 0.05,
+                     clearance: float | None = None) -> nx.Graph:
+    """The graph: nodes are (x, y) tuples; node attribute ``kind`` is start, target or corner.
+    ``clearance``: the ellipses are the bodies grown by this (default R_R + margin: the
+    influence ellipses)."""
     start, target = tuple(scenario.start[:2]), tuple(scenario.target)
     points = [start, target]
     u = np.linspace(0, 2 * math.pi, per_obstacle, endpoint=False)
-    for h, k, ai, bi, om in _influence(scenario):
+    for h, k, ai, bi, om in _influence(scenario, clearance):
         c, s = math.cos(om), math.sin(om)
         ex, ey = (1 + inflate) * ai * np.cos(u), (1 + inflate) * bi * np.sin(u)
         points.extend(zip(h + c * ex - s * ey, k + s * ex + c * ey))
     pts = np.array(points)
     # Corners inside another influence ellipse are unusable.
     inside = np.zeros(len(pts), dtype=bool)
-    for h, k, ai, bi, om in _influence(scenario):
+    for h, k, ai, bi, om in _influence(scenario, clearance):
         c, s = math.cos(om), math.sin(om)
         dx, dy = pts[:, 0] - h, pts[:, 1] - k
         inside |= ((c * dx + s * dy) / ai) ** 2 + ((-s * dx + c * dy) / bi) ** 2 <= 1.0
@@ -67,7 +72,7 @@ def visibility_graph(scenario: Scenario, per_obstacle: int = 16, inflate: float 
         graph.add_node(tuple(map(float, pts[idx])), kind="start" if idx == 0 else "target" if idx == 1 else "corner")
     i, j = np.triu_indices(len(keep), k=1)
     a, b = pts[keep[i]], pts[keep[j]]
-    ok = segments_clear(scenario, a, b)
+    ok = segments_clear(scenario, a, b, clearance)
     for p, q in zip(a[ok], b[ok]):
         graph.add_edge(tuple(map(float, p)), tuple(map(float, q)), weight=float(math.dist(p, q)))
     return graph
@@ -83,6 +88,16 @@ def plan(scenario: Scenario, per_obstacle: int = 16, inflate: float = 0.05) -> l
     except (nx.NetworkXNoPath, nx.NodeNotFound):
         return [target]
     return [tuple(p) for p in path[1:]]
+
+
+def collision_free_path_exists(scenario: Scenario, per_obstacle: int = 32) -> bool:
+    """Is there a path from the start to the target on which the robot's body (radius R_R)
+    touches no obstacle body?  Decided on the visibility graph of the bodies grown by R_R
+    (the robot's configuration space), with corners 2 % outside each grown ellipse: a path
+    found is a real one; a gap narrower than that is counted as closed."""
+    graph = visibility_graph(scenario, per_obstacle, inflate=0.02, clearance=scenario.params.R_R)
+    start, target = tuple(map(float, scenario.start[:2])), tuple(map(float, scenario.target))
+    return start in graph and target in graph and nx.has_path(graph, start, target)
 
 
 def path_length(scenario: Scenario, waypoints: list[tuple[float, float]]) -> float:
