@@ -154,8 +154,11 @@ def cmd_navigate(args: argparse.Namespace) -> int:
 
         from models.navigation.plots import draw_run
 
-        fig, ax = plt.subplots(figsize=(7, 7))
-        draw_run(ax, scenario, result)
+        fig, ax = plt.subplots(figsize=(9, 7))
+        flags = (f"{args.rules} rules, adaptive function {'off' if args.no_adaptive else 'on'}, "
+                 f"safety mode {'off' if args.no_safety else 'on'}")
+        draw_run(ax, scenario, result, title=f"seed {args.seed}, {args.obstacles} obstacles, {flags}\n"
+                                             f"{result.outcome}, min clearance {result.min_clearance:.3f} m")
         fig.tight_layout()
         fig.savefig(args.plot, dpi=110)
         plt.close(fig)

@@ -102,3 +102,44 @@ def test_figures_command_regenerates_every_docs_figure(tmp_path):
     assert main(["figures", "--out", str(tmp_path)]) == 0
     wanted = {p.name for p in (Path(__file__).parent.parent / "docs" / "figures").glob("*.png")}
     assert wanted <= {p.name for p in tmp_path.glob("*.png")}
+
+
+def test_navigate_rules_collisions_and_bad_options():
+    """issue 12: a collided run is not reached; the safe rules are the default; bad options
+    are one-line errors; --help explains the fields and shows the defaults."""
+    paper = subprocess.run(["hybrid", "navigate", "--obstacles", "30", "--seed", "2", "--rules", "paper"],
+                           capture_output=True, text=True)
+    assert paper.returncode == 0
+    assert "outcome              collided" in paper.stdout and "reached              False" in paper.stdout
+    safe = subprocess.run(["hybrid", "navigate", "--obstacles", "30", "--seed", "2"], capture_output=True, text=True)
+    assert "safe rules" in safe.stdout and "outcome              reached" in safe.stdout
+    for args, needle in ((["--t-final", "0"], "--t-final 0.0"), (["--obstacles", "-1"], "--obstacles -1"),
+                         (["--plot", "/nonexistent/dir/x.png"], "the folder does not exist")):
+        bad = subprocess.run(["hybrid", "navigate", *args], capture_output=True, text=True)
+        assert bad.returncode == 2 and needle in bad.stderr and "Traceback" not in bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1
+    helptext = subprocess.run(["hybrid", "navigate", "--help"], capture_output=True, text=True).stdout
+    assert "(default 10)" in helptext and "(default 200)" in helptext and "a collided run is never reached" in helptext
+
+
+def test_the_navigation_figure_names_everything_it_draws():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from models.navigation import random_scenario, run
+    from models.navigation.plots import draw_run
+    from models.navigation.scenario import rules_params
+
+    scenario = random_scenario(30, 2, params=rules_params("paper"))
+    result = run(scenario)
+    fig, ax = plt.subplots()
+    draw_run(ax, scenario, result, title="seed 2, 30 obstacles, paper rules")
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    for expected in ("obstacle body", "influence ellipse", "target", "start", "attraction", "avoid_attractive",
+                     "planned limit-cycle track"):
+        assert expected in labels
+    assert any(label.startswith("collision") for label in labels)
+    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]" and "seed 2" in ax.get_title()
+    plt.close(fig)

@@ -19,22 +19,28 @@ def ellipse_xy(h, k, a, b, omega, n=200):
 
 
 def draw_scene(ax, scenario: Scenario, t: float = 0.0, labels: bool = True) -> None:
+    """Bodies (filled), influence ellipses (dotted), start and target, each once in the legend;
+    axes in metres."""
     p = scenario.params
     for n, o in enumerate(scenario.obstacles):
         h, k = o.centre(t)
-        ax.fill(*ellipse_xy(h, k, o.A, o.B, o.omega), color="0.55", zorder=2)
+        ax.fill(*ellipse_xy(h, k, o.A, o.B, o.omega), color="0.55", zorder=2, label="obstacle body" if n == 0 else None)
         ax.plot(*ellipse_xy(h, k, o.A + p.R_R + p.margin, o.B + p.R_R + p.margin, o.omega), color="0.7", lw=0.7,
-                ls=":", zorder=1)
+                ls=":", zorder=1, label="influence ellipse" if n == 0 else None)
         if labels:
             ax.text(h, k, str(n), ha="center", va="center", fontsize=7, color="w", zorder=3)
-    ax.plot(*ellipse_xy(*scenario.target, p.R_T, p.R_T, 0.0), color="C3", zorder=3)
-    ax.plot(*scenario.start[:2], "ko", ms=4, zorder=3)
+    ax.plot(*ellipse_xy(*scenario.target, p.R_T, p.R_T, 0.0), color="C3", zorder=3, label="target")
+    ax.plot(*scenario.start[:2], "ko", ms=4, zorder=3, label="start")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
 
 
-def draw_run(ax, scenario: Scenario, result: NavigationResult, planned: bool = True, legend: bool = True) -> None:
+def draw_run(ax, scenario: Scenario, result: NavigationResult, planned: bool = True, legend: bool = True,
+             title: str | None = None) -> None:
     """The robot's path coloured by mode, with the limit-cycle track planned when each
-    obstacle is first avoided (dashed), as in the paper's Fig. 4."""
+    obstacle is first avoided (dashed), as in the paper's Fig. 4; the deepest point of a
+    collision is marked.  ``title`` replaces the default one (outcome, switches, clearance)."""
     traj = result.trajectory
     draw_scene(ax, scenario)
     seen = set()
@@ -57,8 +63,18 @@ def draw_run(ax, scenario: Scenario, result: NavigationResult, planned: bool = T
             o = scenario.obstacles[i]
             a, b = o.A + p.R_R + p.margin - p.xi, o.B + p.R_R + p.margin - p.xi
             track = limit_cycle_track(o, a, b, jp.post["dir"] > 0, (jp.pre["x"], jp.pre["y"]), p.field, duration=12.0)
-            ax.plot(track[:, 0], track[:, 1], "k--", lw=0.7, zorder=3)
+            ax.plot(track[:, 0], track[:, 1], "k--", lw=0.7, zorder=3,
+                    label="planned limit-cycle track" if i == next(iter(first)) else None)
+    if result.collided:
+        from .run import clearance
+
+        t, clear = clearance(scenario, traj)
+        k = int(np.argmin(clear))
+        where = traj.at(t[k])
+        ax.plot(where["x"], where["y"], "rx", ms=9, mew=2, zorder=6,
+                label=f"collision ({clear[k]:.2f} m)")
     if legend:
-        ax.legend(loc="lower right", fontsize=7)
-    ax.set_title(f"{len(scenario.obstacles)} obstacles: {result.outcome}, {result.switches} switches, "
-                 f"min clearance {result.min_clearance:.3f} m", fontsize=9)
+        # Outside the drawing, so that no entry covers the path.
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, borderaxespad=0.0)
+    ax.set_title(title or f"{len(scenario.obstacles)} obstacles: {result.outcome}, {result.switches} switches, "
+                          f"min clearance {result.min_clearance:.3f} m", fontsize=9)
