@@ -253,8 +253,18 @@ def test_hypothesis_finds_and_shrinks_a_collision_with_the_safety_mode_on():
 
     from models.navigation.strategies import scenes_near_the_line
 
+    import json
+    from pathlib import Path
+
+    import hypothesis
+
+    record = json.loads((Path(__file__).parent.parent / "models/navigation/collision_scene.json").read_text())
     found = find(scenes_near_the_line(), lambda s: run(s, t_final=150.0).collided,
                  settings=hsettings(max_examples=2000, deadline=None, database=None, derandomize=True,
                                     suppress_health_check=list(HealthCheck)))
     print("shrunk colliding scene:", found)
     assert run(found).collided and len(found.obstacles) <= 2
+    # The documented search reproduces the recorded scene (the search is derandomized; its
+    # sequence of examples belongs to the Hypothesis version recorded with it).
+    if hypothesis.__version__ == record["hypothesis"]:
+        assert found == Scenario.from_dict(record["scenario"])

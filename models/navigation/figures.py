@@ -130,13 +130,27 @@ def search_collision() -> dict:
 
     from models.navigation.strategies import scenes_near_the_line
 
-    found = find(scenes_near_the_line(), lambda s: run(s, t_final=150.0).collided,
+    import time
+
+    import hypothesis
+
+    tried = {"n": 0}
+
+    def collides(scene) -> bool:
+        tried["n"] += 1
+        return run(scene, t_final=150.0).collided
+
+    start = time.perf_counter()
+    found = find(scenes_near_the_line(), collides,
                  settings=settings(max_examples=2000, deadline=None, database=None, derandomize=True,
                                    suppress_health_check=list(HealthCheck)))
+    seconds = time.perf_counter() - start
     result = run(found)
     record = {"scenario": found.to_dict(), "min_clearance": result.min_clearance,
               "how": "hypothesis.find over models.navigation.strategies.scenes_near_the_line(), derandomized, "
-                     "property: the run with the safety mode on collides; shrunk by Hypothesis"}
+                     "no database, property: the run (paper rules) with the safety mode on collides; shrunk by "
+                     "Hypothesis (python -m models.navigation.figures --search-collision)",
+              "hypothesis": hypothesis.__version__, "examples": tried["n"], "seconds": round(seconds, 1)}
     COLLISION.write_text(json.dumps(record, indent=2) + "\n")
     return record
 
