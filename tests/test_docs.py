@@ -118,3 +118,33 @@ def test_proof_figures_quoted_in_the_docs_are_the_benchmark_results():
     assert f"| {poly['boxes']} | {poly['seconds']:.3f} |" in text
     assert f"| {nav1['boxes']} | {nav1['seconds']:.1f} |" in text and f"| {nav2['boxes']} | {nav2['seconds']:.1f} |" in text
     assert poly["seconds"] <= 1.0 and nav2["seconds"] <= 60.0  # the issue's targets, on the recorded run
+
+
+def test_the_navigation_study_tables_are_what_the_script_renders_from_results():
+    """issue 12: docs/navigation.md's study, gains and safety tables are rendered from results/
+    by docs/scripts/study_tables.py; the page must hold exactly that."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("study_tables", ROOT / "docs" / "scripts" / "study_tables.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    text = (ROOT / "docs" / "navigation.md").read_text()
+    names = [m.group("name") for m in module.BLOCK.finditer(text)]
+    assert sorted(names) == sorted(module.BLOCKS)
+    assert module.rewrite(text) == text, "run: python docs/scripts/study_tables.py --write"
+
+
+def test_the_safety_summary_matches_the_runs_it_was_computed_from():
+    """results/safety_summary.json (docs/scripts/safety_study.py) against the runs.csv files,
+    recomputed here with the recorded feasibility (which is the slow part)."""
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("safety_study", ROOT / "docs" / "scripts" / "safety_study.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    recorded = json.loads((ROOT / "results" / "safety_summary.json").read_text())
+    feasible = {int(k): v for k, v in recorded["feasible"].items()}
+    assert module.summary(ROOT, feasible) == recorded
+    assert recorded["safe"]["with_af"]["collisions"] == 0 == recorded["safe"]["without_af"]["collisions"]
+    assert recorded["safe"]["with_af"]["success_among_feasible"] >= 0.99

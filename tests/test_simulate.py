@@ -514,3 +514,32 @@ def test_defaults_keep_no_dense_output_show_no_progress_and_stop_at_10000_jumps(
                       [Transition("m", "m", "c >= 0.001", {"c": "0"}, label="tick")], {"mode": "m", "state": {"c": 0.0}})
     many = hybrid.simulate(clock, 20.0, method="RK23")
     assert len(many.jumps) == 10_000 and many.message and "jump" in many.message
+
+
+def test_the_zeno_message_states_the_closed_form_accumulation_time():
+    """Found by mutmut (the estimate printed as sign / estimate survived): the ball's
+    accumulation time is t1 (1 + e) / (1 - e) with t1 = sqrt(2 h / g)."""
+    import re
+
+    ball = bouncing_ball.build()
+    g, e = ball.params["g"], ball.params["e"]
+    exact = math.sqrt(2 * 1.0 / g) * (1 + e) / (1 - e)
+    traj = hybrid.simulate(ball, 10.0)
+    estimate = float(re.search(r"accumulation estimated at t = ([0-9.eE+-]+)", traj.message).group(1))
+    assert abs(estimate - exact) <= 1e-4 * exact
+
+
+def test_an_event_reaching_zero_exactly_at_t_final_is_recorded_with_its_state():
+    """Found by mutmut (the state dropped from the end-of-run event record survived, so the
+    path was never run): x' = 1 from 0, event x - 2, t_final = 2, as solve_ivp counts it."""
+    mode = Mode("m", {"x": "1"}, events=[hybrid.Event("x - 2", direction=1)])
+    traj = hybrid.simulate(Automaton("e", ["x"], {}, [mode], [], {"mode": "m", "state": {"x": 0.0}}), 2.0)
+    (record,) = traj.events
+    assert record.t == 2.0 and record.direction == 1 and abs(record.state["x"] - 2.0) <= 1e-12
+
+
+def test_a_backward_run_keeps_its_modes_on_the_dense_output():
+    """Found by mutmut (the mode of mirrored segments set to None survived)."""
+    traj = hybrid.simulate(thermostat.build(), (0.0, -3.0), dense_output=True)
+    times, _, modes, _ = traj.resample(0.5)
+    assert times[0] == -3.0 and times[-1] == 0.0 and set(modes) == {"heating"}
