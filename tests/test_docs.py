@@ -148,3 +148,17 @@ def test_the_safety_summary_matches_the_runs_it_was_computed_from():
     assert module.summary(ROOT, feasible) == recorded
     assert recorded["safe"]["with_af"]["collisions"] == 0 == recorded["safe"]["without_af"]["collisions"]
     assert recorded["safe"]["with_af"]["success_among_feasible"] >= 0.99
+
+
+def test_the_collision_search_figures_quoted_are_the_recorded_output():
+    """docs/navigation.md quotes results/falsify_safety.txt (docs/scripts/falsify_safety.py)."""
+    import re
+
+    lines = (ROOT / "results" / "falsify_safety.txt").read_text().splitlines()
+    safe = next(line for line in lines if line.startswith("safe:"))
+    paper = next(line for line in lines if line.startswith("paper:"))
+    n_safe = int(re.search(r"not falsified in (\d+) examples", safe).group(1))
+    n_paper = int(re.search(r"falsified \(shrunk\) after (\d+) examples", paper).group(1))
+    text = (ROOT / "docs" / "navigation.md").read_text()
+    assert f"**not falsified in {n_safe} examples**" in text and n_safe >= 2000
+    assert f"falsified after {n_paper}\nexamples" in text or f"falsified after {n_paper} examples" in text
