@@ -543,3 +543,16 @@ def test_a_backward_run_keeps_its_modes_on_the_dense_output():
     traj = hybrid.simulate(thermostat.build(), (0.0, -3.0), dense_output=True)
     times, _, modes, _ = traj.resample(0.5)
     assert times[0] == -3.0 and times[-1] == 0.0 and set(modes) == {"heating"}
+
+
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "DOP853", "RK23", "Radau", "BDF"])
+def test_record_only_events_and_a_guard_in_one_mode_are_both_found(method):
+    """An event and a guard crossing in the same flow (x' = 1: the event x = 0.25 at t = 0.25,
+    the guard x >= 1 at t = 1, then x := 0 and again): every crossing once, at its closed-form
+    time (mutmut: the event tracking on the direct locating path was never run)."""
+    mode = Mode("m", {"x": "1"}, events=[hybrid.Event("x - 0.25", direction=1)])
+    model = Automaton("e", ["x"], {}, [mode], [Transition("m", "m", "x >= 1", {"x": "0"}, label="reset")],
+                      {"mode": "m", "state": {"x": 0.0}})
+    traj = hybrid.simulate(model, 2.5, method=method)
+    assert [round(ev.t, 9) for ev in traj.events] == [0.25, 1.25, 2.25]
+    assert [round(jp.t, 9) for jp in traj.jumps] == [1.0, 2.0]
