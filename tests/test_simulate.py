@@ -556,3 +556,24 @@ def test_record_only_events_and_a_guard_in_one_mode_are_both_found(method):
     traj = hybrid.simulate(model, 2.5, method=method)
     assert [round(ev.t, 9) for ev in traj.events] == [0.25, 1.25, 2.25]
     assert [round(jp.t, 9) for jp in traj.jumps] == [1.0, 2.0]
+
+
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "DOP853", "RK23", "Radau", "BDF"])
+def test_guards_written_with_if_else_fire_on_the_branch_that_holds(method):
+    """x' = 1: '(x >= 0.8) if x >= 0.5 else (x >= 2)' holds first at x = 0.8 (its 'then'
+    branch), '(x >= 2) if x < 0.5 else (x >= 0.7)' at x = 0.7 (its 'else' branch), on all
+    methods (mutmut: the step check's reasoning about if-else conditions was never run)."""
+    for guard, expected in (("(x >= 0.8) if x >= 0.5 else (x >= 2)", 0.8), ("(x >= 2) if x < 0.5 else (x >= 0.7)", 0.7)):
+        model = Automaton("g", ["x"], {}, [Mode("m", {"x": "1"}), Mode("end", {}, terminal=True)],
+                          [Transition("m", "end", guard, label="go")], {"mode": "m", "state": {"x": 0.0}})
+        traj = hybrid.simulate(model, 2.0, method=method)
+        assert abs(traj.jumps[0].t - expected) <= 1e-9, guard
+
+
+def test_a_backward_run_records_its_events_with_their_jump_count():
+    """mutmut (the j of a backward run's events set to None survived): x' = 1 from x(0) = 0
+    back to t = -1 crosses x = -0.5 at t = -0.5, in flow interval j = 0."""
+    mode = Mode("m", {"x": "1"}, events=[hybrid.Event("x + 0.5")])
+    traj = hybrid.simulate(Automaton("b", ["x"], {}, [mode], [], {"mode": "m", "state": {"x": 0.0}}), (0.0, -1.0))
+    (record,) = traj.events
+    assert record.j == 0 and abs(record.t + 0.5) <= 1e-12 and record.mode == "m"
