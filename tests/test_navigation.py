@@ -268,3 +268,17 @@ def test_hypothesis_finds_and_shrinks_a_collision_with_the_safety_mode_on():
     # sequence of examples belongs to the Hypothesis version recorded with it).
     if hypothesis.__version__ == record["hypothesis"]:
         assert found == Scenario.from_dict(record["scenario"])
+
+
+def test_the_nearest_distance_is_the_minimum_over_every_obstacle_exactly():
+    """The pruned clearance (geometry.nearest_distance: exact distances only where an
+    obstacle can be the nearest) equals the minimum of the exact distance to every obstacle,
+    bit for bit, on random points and times, with moving obstacles."""
+    from models.navigation.geometry import nearest_distance, obstacle_distance
+
+    rng = np.random.default_rng(3)
+    for seed in range(6):
+        scenario = random_scenario(10, seed, moving=0.5 if seed % 2 else 0.0)
+        x, y, t = rng.uniform(0, 20, 2000), rng.uniform(0, 20, 2000), rng.uniform(0, 80, 2000)
+        brute = np.min([obstacle_distance(o, x, y, t) for o in scenario.obstacles], axis=0)
+        assert np.array_equal(nearest_distance(scenario.obstacles, x, y, t), brute)

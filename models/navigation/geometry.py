@@ -16,9 +16,10 @@ from scipy.optimize import elementwise
 from .scenario import Obstacle
 
 
-def ellipse_distance(u: np.ndarray, v: np.ndarray, a: float, b: float) -> np.ndarray:
+def ellipse_distance(u: np.ndarray, v: np.ndarray, a, b) -> np.ndarray:
     """Signed distance from points (u, v), in the ellipse's frame, to the ellipse
-    u²/a² + v²/b² = 1 with a >= b > 0: positive outside, negative inside.
+    u²/a² + v²/b² = 1 with a >= b > 0: positive outside, negative inside.  ``a`` and ``b``
+    may be arrays (one ellipse per point), so many ellipses are handled in one call.
 
     The closest point is x = (a² u/(s + a²), b² v/(s + b²)) where s solves
     F(s) = (a u/(s + a²))² + (b v/(s + b²))² - 1 = 0 (Eberly, "Distance from a
@@ -26,33 +27,66 @@ def ellipse_distance(u: np.ndarray, v: np.ndarray, a: float, b: float) -> np.nda
     points at once by scipy's elementwise root finder."""
     u = np.abs(np.asarray(u, dtype=float))
     v = np.abs(np.asarray(v, dtype=float))
-    if a - b <= 1e-12 * a:
-        return np.hypot(u, v) - a  # a circle
+    u, v, a, b = np.broadcast_arrays(u, v, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
     inside = (u / a) ** 2 + (v / b) ** 2 < 1.0
-    out = np.empty_like(u)
-    general = v > 1e-12 * b
+    out = np.empty(u.shape, dtype=float)
+    circle = a - b <= 1e-12 * a
+    out[circle] = np.hypot(u[circle], v[circle]) - a[circle]  # signed already
+    general = ~circle & (v > 1e-12 * b)
     # v = 0: on the major axis.  Inside points near the centre are closest to (x0, b-ish).
-    axis = ~general
+    axis = ~circle & ~general
     if axis.any():
-        ua = u[axis]
-        x0 = np.where(ua < (a * a - b * b) / a, a * a * ua / (a * a - b * b), a)
-        x1 = np.where(ua < (a * a - b * b) / a, b * np.sqrt(np.clip(1 - (x0 / a) ** 2, 0, None)), 0.0)
+        ua, aa, bb = u[axis], a[axis], b[axis]
+        near = ua < (aa * aa - bb * bb) / aa
+        x0 = np.where(near, aa * aa * ua / (aa * aa - bb * bb), aa)
+        x1 = np.where(near, bb * np.sqrt(np.clip(1 - (x0 / aa) ** 2, 0, None)), 0.0)
         out[axis] = np.hypot(x0 - ua, x1)
     if general.any():
-        ug, vg = u[general], v[general]
+        ug, vg, ag, bg = u[general], v[general], a[general], b[general]
 
-        def F(s, uu, vv):
-            return (a * uu / (s + a * a)) ** 2 + (b * vv / (s + b * b)) ** 2 - 1.0
+        def F(s, uu, vv, aa, bb):
+            return (aa * uu / (s + aa * aa)) ** 2 + (bb * vv / (s + bb * bb)) ** 2 - 1.0
 
-        low = -b * b + b * vg
-        high = -b * b + np.sqrt(a * a * ug * ug + b * b * vg * vg)
+        low = -bg * bg + bg * vg
+        high = -bg * bg + np.sqrt(ag * ag * ug * ug + bg * bg * vg * vg)
         high = np.maximum(high, low + 1e-300)
-        root = elementwise.find_root(F, (low, high), args=(ug, vg),
+        root = elementwise.find_root(F, (low, high), args=(ug, vg, ag, bg),
                                      tolerances={"xatol": 1e-15, "xrtol": 4e-16}).x
-        x0 = a * a * ug / (root + a * a)
-        x1 = b * b * vg / (root + b * b)
+        x0 = ag * ag * ug / (root + ag * ag)
+        x1 = bg * bg * vg / (root + bg * bg)
         out[general] = np.hypot(x0 - ug, x1 - vg)
-    return np.where(inside, -out, out)
+    return np.where(inside & ~circle, -out, out)
+
+
+def nearest_distance(obstacles, x: np.ndarray, y: np.ndarray, t: np.ndarray | float = 0.0) -> np.ndarray:
+    """min over ``obstacles`` of :func:`obstacle_distance` at each point, exactly, with the
+    exact distance computed only where it can be the minimum: an ellipse lies between its
+    circles of radius B and A, so its signed distance d satisfies r - A <= d <= r - B (r: the
+    distance to its centre), and an obstacle whose lower bound exceeds another's upper bound
+    is not the nearest.  All the remaining (point, obstacle) pairs go to one root-finding call.
+
+    >>> from models.navigation.scenario import Obstacle
+    >>> obstacles = [Obstacle(0.0, 0.0, 2.0, 1.0), Obstacle(5.0, 0.0, 1.0, 1.0)]
+    >>> [round(float(d), 12) for d in nearest_distance(obstacles, np.array([3.0, 3.5]), np.array([0.0, 0.0]))]
+    [1.0, 0.5]
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    t = np.broadcast_to(np.asarray(t, dtype=float), x.shape)
+    n = len(obstacles)
+    U = np.empty((n,) + x.shape)
+    V = np.empty_like(U)
+    for k, o in enumerate(obstacles):
+        c, s = np.cos(o.omega), np.sin(o.omega)
+        dx, dy = x - (o.h + o.vx * t), y - (o.k + o.vy * t)
+        U[k], V[k] = c * dx + s * dy, -s * dx + c * dy
+    A = np.array([o.A for o in obstacles]).reshape((n,) + (1,) * x.ndim)
+    B = np.array([o.B for o in obstacles]).reshape((n,) + (1,) * x.ndim)
+    r = np.hypot(U, V)
+    candidate = (r - A) <= np.min(r - B, axis=0)
+    exact = np.full(U.shape, np.inf)
+    exact[candidate] = ellipse_distance(U[candidate], V[candidate], np.broadcast_to(A, U.shape)[candidate],
+                                        np.broadcast_to(B, U.shape)[candidate])
+    return np.min(exact, axis=0)
 
 
 def obstacle_distance(o: Obstacle, x: np.ndarray, y: np.ndarray, t: np.ndarray | float = 0.0) -> np.ndarray:

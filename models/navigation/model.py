@@ -25,6 +25,7 @@ limit-cycle field's derivatives are taken by CasADi and printed into the model's
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import casadi as ca
 
@@ -57,6 +58,14 @@ def _field(kind: str) -> tuple[list[ca.SX], ca.SX]:
     first = ca.jtimes(field, X, Xd)
     second = ca.jtimes(first, X, Xd) + ca.jtimes(field, X, Xdd)
     return [field[0], field[1], first[0], first[1], second[0], second[1]], field
+
+
+@lru_cache(maxsize=None)
+def _printed(which: str, key) -> tuple[str, ...]:
+    """The field's (or the set-point direction's) expressions as model text, printed once:
+    printing the SX again at every build was a fifth of a 10-obstacle run."""
+    exprs = _field(key)[0] if which == "field" else _target_direction(key)
+    return tuple(hybrid.expr.to_text(e, which) for e in exprs)
 
 
 def _target_direction(goal: tuple[str, str]) -> list[ca.SX]:
@@ -207,7 +216,7 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
     p = scenario.params
     obstacles = scenario.obstacles
     sensor = math.isfinite(p.sensor)
-    field_exprs, _ = _field(p.field)
+    field_exprs = list(_printed("field", p.field))
 
     gx, gy = goal
     attraction_rates = {
@@ -215,7 +224,7 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
         "second": {},
     }
     attraction_outputs = {**goal_outputs, **_obstacle_outputs(sensor, False, goal, p.choice), **_control_outputs(
-        f"atan2({gy} - y, {gx} - x)", f"hypot({gx} - x, {gy} - y)", _target_direction(goal), attraction_rates,
+        f"atan2({gy} - y, {gx} - x)", f"hypot({gx} - x, {gy} - y)", list(_printed("goal", goal)), attraction_rates,
         "Tmax", sampled)}
 
     def avoid_outputs(repulsive: bool) -> dict:

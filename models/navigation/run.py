@@ -10,7 +10,7 @@ import numpy as np
 
 import hybrid
 
-from .geometry import obstacle_distance
+from .geometry import nearest_distance
 from .model import ADAPT_LABELS, REACHED, build
 from .scenario import Scenario
 
@@ -51,7 +51,7 @@ def clearance(scenario: Scenario, traj: hybrid.HybridTrajectory, spacing: float 
         return t, np.full(len(t), np.inf)
     names = traj.state_names
     px, py = x[:, names.index("x")], x[:, names.index("y")]
-    distances = np.min([obstacle_distance(o, px, py, t) for o in scenario.obstacles], axis=0)
+    distances = nearest_distance(scenario.obstacles, px, py, t)
     return t, distances - scenario.params.R_R
 
 
