@@ -228,7 +228,7 @@ def test_every_run_ends_with_a_termination_reason(scenario):
     assert result.termination in ("t_final", "terminal", "zeno", "blocked", "max_jumps", "error")
     assert result.outcome in ("reached", "collided", "timeout", "stuck")
     assert result.I_v >= 0 and result.I_w >= 0
-    assert result.reached == (result.termination == "terminal")
+    assert (not result.reached) or result.termination == "terminal"
 
 
 def test_recorded_shrunk_collision_is_real():
@@ -282,3 +282,20 @@ def test_the_nearest_distance_is_the_minimum_over_every_obstacle_exactly():
         x, y, t = rng.uniform(0, 20, 2000), rng.uniform(0, 20, 2000), rng.uniform(0, 80, 2000)
         brute = np.min([obstacle_distance(o, x, y, t) for o in scenario.obstacles], axis=0)
         assert np.array_equal(nearest_distance(scenario.obstacles, x, y, t), brute)
+
+
+def test_the_safe_rules_watchdog_ends_a_chattering_run_as_stuck():
+    """Without the adaptive function, seed 41 chatters between two obstacles (avoid one, pass
+    it, switch to the other, and back) without moving: the paper's rules switch until the
+    10,000-jump budget; the safe rules' watchdog ends it in the terminal mode "stuck" after
+    200 switches within 0.5 m of the mark."""
+    from models.navigation.model import STUCK
+    from models.navigation.scenario import rules_params
+
+    scene = random_scenario(10, 41, params=rules_params("safe"))
+    result = run(scene, adaptive=False)
+    assert result.outcome == "stuck" and result.termination == "terminal"
+    assert result.trajectory.final_mode == STUCK and 200 <= result.switches < 300
+    assert not result.collided
+    chatter = run(random_scenario(10, 41, params=rules_params("safe").__class__(choice="ellipse")), adaptive=False)
+    assert chatter.termination == "max_jumps"  # the same rules without the watchdog

@@ -34,6 +34,7 @@ import hybrid
 from .scenario import Scenario
 
 ATTRACTION, APPROACH, DEPART, REACHED = "attraction", "avoid_attractive", "avoid_repulsive", "target_reached"
+STUCK = "stuck"  # the watchdog's terminal mode (Params.stall_switches > 0)
 BIG = 1e6  # "no obstacle": the distance given to unconstrained obstacles
 ADAPT_LABELS = ("adapt v", "adapt w")
 
@@ -255,10 +256,17 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
         hybrid.Mode(APPROACH, _flow(sampled=sampled), outputs=avoid_outputs(False)),
         hybrid.Mode(DEPART, _flow({"grow": "rho_g"}, sampled), outputs=avoid_outputs(True)),
         hybrid.Mode(REACHED, {}, terminal=True),
-    ]
+    ] + ([hybrid.Mode(STUCK, {}, terminal=True)] if p.stall_switches > 0 else [])
 
     # Every adaptation event (paper, §III-E) stores the controls applied just before it.
     event = {"v_pre": "v_hold", "w_pre": "w_hold", "adapt": "1"} if sampled else {"v_pre": "v", "w_pre": "w", "adapt": "1"}
+    watchdog = p.stall_switches > 0
+    if watchdog:
+        # Every switch either moves the mark (the robot is far enough from where it was then) or
+        # counts one more stalled switch: chattering in place never moves the mark.
+        moved = f"hypot(x - x_mark, y - y_mark) > {float(p.stall_progress)!r}"
+        event.update({"stall": f"(0 if {moved} else stall + 1)", "x_mark": f"(x if {moved} else x_mark)",
+                      "y_mark": f"(y if {moved} else y_mark)"})
     chosen = "seg[j] <= 1 - hyst and abs(nearest - j) < 0.5 and Dmin < 1e5"
     transitions = []
     for mode in (ATTRACTION, APPROACH, DEPART):
@@ -300,6 +308,10 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
                                              label="no constrained obstacle", reset=dict(event)))
     transitions.append(hybrid.Transition(APPROACH, DEPART, "xO[i] > 0", priority=1, label="obstacle passed",
                                          reset={**event, "grow": "0"}))
+    if watchdog:
+        for mode in (ATTRACTION, APPROACH, DEPART):
+            transitions.append(hybrid.Transition(mode, STUCK, f"stall >= {int(p.stall_switches)}", priority=9,
+                                                 label="stuck (no progress)"))
     if planned:
         for mode in (ATTRACTION, APPROACH, DEPART):
             # A new set-point is an adaptation event (paper, §II-D, case 2).
@@ -326,12 +338,14 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
         params.update(wx=[float(p[0]) for p in padded], wy=[float(p[1]) for p in padded],
                       nw=float(len(waypoints)), RW=p.waypoint_radius)
     x0, y0, th0 = scenario.start
-    states = STATES + (["v_hold", "w_hold", "tau"] if sampled else [])
+    states = STATES + (["v_hold", "w_hold", "tau"] if sampled else []) + (["x_mark", "y_mark"] if watchdog else [])
     state = {s: 0.0 for s in states}
     state.update({"x": x0, "y": y0, "th": th0})
     if sampled:
         state["tau"] = float(sample_time)  # the first sample is taken at t = 0
     state.update({"i": 0, "dir": 1, "adapt": 0})
+    if watchdog:
+        state.update({"stall": 0, "x_mark": x0, "y_mark": y0})
     if planned:
         state["wp"] = 0
     options = ("adaptive" if adaptive else "no adaptive function") + (", safety mode" if safety else ", no safety mode")
@@ -342,5 +356,5 @@ def build(scenario: Scenario, adaptive: bool = True, safety: bool = True,
     return hybrid.Automaton(
         name=f"navigation_{len(obstacles)}",
         description=f"Reactive navigation among {len(obstacles)} elliptic obstacles ({options}, {p.field} field).",
-        states=states, discrete=DISCRETE + (["wp"] if planned else []), params=params, modes=modes, transitions=transitions,
+        states=states, discrete=DISCRETE + (["wp"] if planned else []) + (["stall"] if watchdog else []), params=params, modes=modes, transitions=transitions,
         initial={"mode": ATTRACTION, "state": state})

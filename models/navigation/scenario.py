@@ -70,12 +70,20 @@ class Params:
     # Which constrained obstacle to avoid: the closest "centre" (the spec's rule, §4) or the
     # closest influence "ellipse" (distance to its boundary along the ray from the centre).
     choice: str = "centre"
+    # A watchdog (0: none): after this many switches while the robot stays within
+    # stall_progress metres of where it was at the last mark, the run ends in the terminal mode
+    # "stuck" (a robot that chatters between two obstacles reports it instead of switching
+    # until the jump budget runs out).
+    stall_switches: int = 0
+    stall_progress: float = 0.5  # m
 
     def __post_init__(self) -> None:
         if self.field not in ("scaled", "printed"):
             raise ValueError("Params.field must be 'scaled' or 'printed'")
         if self.choice not in ("centre", "ellipse"):
             raise ValueError("Params.choice must be 'centre' or 'ellipse'")
+        if not (isinstance(self.stall_switches, int) and self.stall_switches >= 0 and self.stall_progress > 0):
+            raise ValueError("Params.stall_switches must be an integer >= 0 and stall_progress > 0")
         if not self.xi < self.p * self.margin:
             raise ValueError("Params: xi must stay below p * margin, so that the orbit lies where T(d) > 0")
 
@@ -83,7 +91,8 @@ class Params:
 #: Rule sets of the architecture: ``paper`` is the spec's (the reproduction), ``safe`` avoids
 #: the obstacle whose influence ellipse is nearest instead of the one whose centre is
 #: (docs/navigation.md, "The safe rules"): zero collisions in the 1000-environment study.
-RULES: dict[str, dict[str, Any]] = {"paper": {"choice": "centre"}, "safe": {"choice": "ellipse"}}
+RULES: dict[str, dict[str, Any]] = {"paper": {"choice": "centre"},
+                                    "safe": {"choice": "ellipse", "stall_switches": 200}}
 DEFAULT_RULES = "safe"
 
 
