@@ -128,10 +128,11 @@ def test_the_navigation_study_tables_are_what_the_script_renders_from_results():
     spec = importlib.util.spec_from_file_location("study_tables", ROOT / "docs" / "scripts" / "study_tables.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    text = (ROOT / "docs" / "navigation.md").read_text()
-    names = [m.group("name") for m in module.BLOCK.finditer(text)]
-    assert sorted(names) == sorted(module.BLOCKS)
-    assert module.rewrite(text) == text, "run: python docs/scripts/study_tables.py --write"
+    for page, expected in module.PAGES.items():
+        text = (ROOT / "docs" / page).read_text()
+        names = [m.group("name") for m in module.BLOCK.finditer(text)]
+        assert sorted(names) == sorted(expected), page
+        assert module.rewrite(text) == text, f"{page}: run python docs/scripts/study_tables.py --write"
 
 
 def test_the_safety_summary_matches_the_runs_it_was_computed_from():

@@ -2,7 +2,7 @@
 drift from the data).
 
     python docs/scripts/study_tables.py            # print the blocks
-    python docs/scripts/study_tables.py --write    # replace them in docs/navigation.md
+    python docs/scripts/study_tables.py --write    # replace them in docs/navigation.md and navigation_beyond.md
 
 Each block sits between ``<!-- generated: NAME -->`` and ``<!-- /generated -->`` in the page;
 tests/test_docs.py checks that the page holds exactly what this script renders.  Sources:
@@ -104,13 +104,48 @@ def smoother_share(folder: str) -> str:
             f"{sum(x > 0 for x in neg['False'])} without it ({100 * sum(neg['False']) / len(neg['False']):.2f} %).")
 
 
+def two_arms(folder: str, labels: tuple[str, str], title: str) -> str:
+    """One study's two arms side by side (docs/navigation_beyond.md)."""
+    t = _table(folder)
+    rows = [("success rate", "success_rate", "{:.3f}"), ("collisions (against the true ellipses)" if "perceived" in
+            folder else "collisions", "collisions", "{}"), ("timeouts", "timeouts", "{}"),
+            ("stuck", "stuck", "{}"), ("mean time to target [s]", "mean_time_to_target", "{:.2f}"),
+            ("mean path length [m]", "mean_path_length", "{:.2f}"),
+            ("mean min clearance [m]", "mean_min_clearance", "{:.3f}"),
+            ("mean I_v (runs that succeeded)", "mean_I_v", "{:.3f}"),
+            ("mean I_w (runs that succeeded)", "mean_I_w", "{:.2f}"), ("mean switches", "mean_switches", "{:.1f}")]
+    lines = [f"| {title} | {labels[0]} | {labels[1]} |", "|---|---:|---:|"]
+    for label, key, fmt in rows:
+        lines.append(f"| {label} | {fmt.format(t['with_af'][key])} | {fmt.format(t['without_af'][key])} |")
+    return "\n".join(lines)
+
+
+def gains_sentence(folder: str, what: str) -> str:
+    t = _table(folder)
+    parts = []
+    for ind in ("I_v", "I_w"):
+        g = t[f"gain_{ind}"]
+        parts.append(f"{ind} {_pct(g['mean_of_per_run_gains'])} (95 % CI {_pct(g['ci95'][0])} to {_pct(g['ci95'][1])}) "
+                     f"as mean of per-run gains, {_pct(g['ratio_of_means'])} ({_pct(g['ratio_ci95'][0])} to "
+                     f"{_pct(g['ratio_ci95'][1])}) as ratio of means")
+    return f"Gains of {what} over the {t['paired_runs']} environments where both succeed: " + "; ".join(parts) + "."
+
+
 BLOCKS = {
     "study": lambda: study_table({"safe": "study_safe", "paper": "study_safety"}),
     "gains": lambda: gains_table({"safe rules, safety on": "study_safe", "paper rules, safety on": "study_safety",
                                   "paper rules, safety off": "study_nosafety"}),
     "safety": safety_block,
     "smoother": lambda: smoother_share("study_safe"),
+    "planned": lambda: two_arms("study_planned", ("planned", "reactive"), "1000 environments, safety on"),
+    "planned-gains": lambda: gains_sentence("study_planned", "the planned mode"),
+    "moving": lambda: two_arms("study_moving", ("with AF", "without AF"), "300 environments, 30 % moving, safety on"),
+    "moving-gains": lambda: gains_sentence("study_moving", "the adaptive function"),
+    "perceived": lambda: two_arms("study_perceived", ("perceived", "known"), "150 environments"),
+    "perceived-gains": lambda: gains_sentence("study_perceived", "perceived over known obstacles"),
 }
+PAGES = {"navigation.md": ("study", "gains", "safety", "smoother"),
+         "navigation_beyond.md": ("planned", "planned-gains", "moving", "moving-gains", "perceived", "perceived-gains")}
 
 
 def render(name: str) -> str:
@@ -126,8 +161,10 @@ def main() -> None:
     ap.add_argument("--write", action="store_true")
     args = ap.parse_args()
     if args.write:
-        PAGE.write_text(rewrite(PAGE.read_text()))
-        print(f"rewrote the generated blocks of {PAGE}")
+        for name in PAGES:
+            page = ROOT / "docs" / name
+            page.write_text(rewrite(page.read_text()))
+            print(f"rewrote the generated blocks of {page}")
     else:
         for name in BLOCKS:
             print(f"<!-- generated: {name} -->\n{render(name)}<!-- /generated -->\n")

@@ -27,7 +27,7 @@ from models.plotting import save_figure  # noqa: E402
 FIG6 = Path(__file__).resolve().parent / "fig6_scenario.json"
 COLLISION = Path(__file__).resolve().parent / "collision_scene.json"
 DOCS_FIGURES = Path(__file__).resolve().parents[2] / "docs" / "figures"
-STUDY = Path(__file__).resolve().parents[2] / "results" / "study_safety" / "runs.csv"
+STUDY = Path(__file__).resolve().parents[2] / "results" / "study_safe" / "runs.csv"  # the safe rules, the default
 PLANNED = Path(__file__).resolve().parents[2] / "results" / "study_planned" / "runs.csv"
 
 
@@ -265,9 +265,9 @@ def make_all(out: Path, search_fig6: bool = False, search_collision_again: bool 
             collision_figure(out)
         else:
             if not study_histograms(out):
-                print(f"no saved study at {STUDY}: run `hybrid campaign --out results/study_safety` for its histograms")
+                print(f"no saved study at {STUDY}: run `hybrid campaign --out results/study_safe` for its histograms")
             if not study_histograms(out, PLANNED, "nav_planned_histograms.png", ("planned", "reactive")):
-                print(f"no saved study at {PLANNED}: run `hybrid campaign --compare planned --out "
+                print(f"no saved study at {PLANNED}: run `hybrid campaign --compare planned --rules paper --out "
                       "results/study_planned` for its histograms")
     return seeds
 
