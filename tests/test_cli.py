@@ -143,3 +143,15 @@ def test_the_navigation_figure_names_everything_it_draws():
     assert any(label.startswith("collision") for label in labels)
     assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]" and "seed 2" in ax.get_title()
     plt.close(fig)
+
+
+def test_every_library_model_is_a_shipped_cli_name():
+    """issue 15: sampled_data is in the model library, so it is a shipped name too, and its
+    file is the automaton its module builds (fingerprints equal)."""
+    import hybrid
+    from models import available, load_builtin, sampled_data
+
+    assert {"bouncing_ball", "thermostat", "sampled_data"} <= set(available())
+    assert hybrid.fingerprint(load_builtin("sampled_data")) == hybrid.fingerprint(sampled_data.build())
+    run = subprocess.run(["hybrid", "simulate", "sampled_data", "--t-final", "1"], capture_output=True, text=True)
+    assert run.returncode == 0 and "final mode   hold" in run.stdout
