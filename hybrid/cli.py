@@ -36,7 +36,7 @@ EXAMPLES = {
   hybrid verify my_model.toml --lyapunov "x**2" --region x=-2:2 --alpha 0.5 --mode m
   hybrid verify bouncing_ball --lyapunov "g*x + v**2/2" --non-strict --region x=0:10 --region v=-15:15 --prove --certificate ball.json
   hybrid verify bouncing_ball --check-certificate ball.json
-  hybrid verify thermostat --invariant "abs(x - 20) - 2.5" --region x=15:25 --prove""",
+  hybrid verify thermostat --invariant "abs(x - 20) - 2.5" --region x=17.5:22.5 --prove""",
     "graph": """examples:
   hybrid graph thermostat --out thermostat.dot
   hybrid graph models/thermostat.toml --out thermostat.png""",

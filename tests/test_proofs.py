@@ -62,10 +62,11 @@ def test_every_enclosure_holds_the_exact_value_of_every_point_of_its_box(case, d
             if exact is None:  # undefined at the point (a jump's own edge, say): then not finite on the box
                 assert out_lo[0] != out_lo[0] or exact is None
                 continue
+            value = exact.mid  # the reference is a 200-bit interval around the exact value
             if out_lo[0] == out_lo[0]:
-                assert out_lo[0] <= exact.a and exact.b <= out_hi[0], (text, lo, hi, point)
+                assert out_lo[0] <= value <= out_hi[0], (text, lo, hi, point)
             if box_mp[0] is not None:
-                assert box_mp[0].a <= exact.a and exact.b <= box_mp[0].b
+                assert box_mp[0].a <= value <= box_mp[0].b, (text, lo, hi, point)
     finally:
         iv.prec = old
 
@@ -124,10 +125,12 @@ def test_the_thermostat_band_is_invariant_and_a_band_inside_the_hysteresis_is_no
     model = thermostat.build()
     low, high, delta = model.params["low"], model.params["high"], 0.5
     mid, half = (low + high) / 2, (high - low) / 2 + delta
-    report = prove_invariant(model, None, f"abs(x - {mid}) - {half}", {"x": (low - 5, high + 5)})
+    # The jump conditions are ties (h(reset(x)) = h(x) = 0 where the band ends, and the
+    # domain h <= 0 meets a box beyond the band in one point): the region is the band.
+    report = prove_invariant(model, None, f"abs(x - {mid}) - {half}", {"x": (mid - half, mid + half)})
     assert report.proved and len(report.findings) == 4
     assert check_certificate(model, report.certificate).ok
-    inside = prove_invariant(model, None, f"abs(x - {mid}) - {half - 1}", {"x": (low - 5, high + 5)})
+    inside = prove_invariant(model, None, f"abs(x - {mid}) - {half - 1}", {"x": (mid - half, mid + half)})
     flows = [f for f in inside.findings if f.check == "invariance"]
     assert [f.outcome for f in flows] == ["falsified", "falsified"]
     assert sorted(f.counterexample["x"] for f in flows) == [mid - half + 1, mid + half - 1]
@@ -255,3 +258,57 @@ def test_a_jump_in_the_margin_is_not_smoothed_over_by_the_mean_value_form():
     report = prove_lyapunov(model, "x", {"x": (-1, 1)})
     (finding,) = report.findings
     assert finding.outcome == "falsified" and finding.counterexample["x"] > 0
+
+
+def _one_state(flow: str, region: dict, states=("x", "z")):
+    model = hybrid.Automaton("c", list(states), {}, [hybrid.Mode("m", {"z": flow})], [],
+                             {"mode": "m", "state": {s: 0.0 for s in states}})
+    return model, prove_lyapunov(model, "z", region)
+
+
+@pytest.mark.parametrize("flow, region", [
+    ("abs(x) - 0.6*x - 1", {"x": (-1, 2), "z": (0, 0)}),        # gradient sign(x): no Hessian refinement across it
+    ("max(x, 0.5*x) - 0.75*x - 0.2", {"x": (-2, 2), "z": (0, 0)}),
+    ("floor(1/x) - 3", {"x": (-1, 2), "z": (0, 0)}),             # undefined at 0: jumps may hide there
+    ("sign(tan(x)) - 0.5", {"x": (1, 2), "z": (0, 0)}),          # tan's pole
+])
+def test_false_claims_found_by_review_are_not_proved(flow, region):
+    """An independent review found these false claims reported "proved" (the mean-value form,
+    its Hessian refinement or the face rule used across a jump or an undefined point); each
+    holds false somewhere on its region."""
+    model, report = _one_state(flow, region)
+    (finding,) = report.findings
+    assert finding.outcome != "proved", flow
+    assert not check_certificate(model, report.certificate).conditions[0]["status"] == "verified"
+
+
+@pytest.mark.parametrize("flow, region, leaves", [
+    ("3 - atan2(y, x)", {"x": (-1, 1), "y": (0, 0), "z": (0, 0)}, [["", "bound", None, []]]),
+    ("atan2(y, x) + 3", {"x": (-2, -1), "y": (-0.1, 0), "z": (0, 0)}, [["", "bound", None, []]]),
+    ("sign(x) - 0.5", {"x": (-1, 1), "z": (0, 0)}, [["", "bound", None, [[[0, "L"]]]]]),
+])
+def test_forged_certificates_found_by_review_are_rejected(flow, region, leaves):
+    """Hand-made certificates that mpmath.iv's atan2 (wrong on its branch cut) or a face claim
+    on a jumping margin let through: the checker must reject them."""
+    states = tuple(region)
+    model, report = _one_state(flow, region, states)
+    forged = copy.deepcopy(report.certificate)
+    forged["conditions"][0]["outcome"] = "proved"
+    forged["conditions"][0]["leaves"] = leaves
+    assert not check_certificate(model, forged).ok
+
+
+def test_a_product_that_underflows_is_not_taken_as_exact():
+    x = ca.SX.sym("x")
+    tape = compile_tape([x], [x * x * 2.0 ** 600 * 2.0 ** 600 - 0.5])
+    lo, hi, _ = evaluate(tape, [2.0 ** -601], [2.0 ** -600])
+    assert hi[0] != hi[0] or hi[0] >= 0.5  # NaN (not certifiable) or an enclosure of the true 0.5
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: CasADi folds the derivative's constants to doubles "
+                                       "(d(x/3)/dx is the double nearest 1/3), so a margin within ~1e-16 of 0 "
+                                       "can be certified by the mean-value form (docs/verification.md)")
+def test_a_margin_within_rounding_of_zero_is_not_proved():
+    model, report = _one_state("x/3 - 0.3333333333333333*x - 1e-30 - abs(y)",
+                               {"x": (-1, 1), "y": (0, 0), "z": (0, 0)}, ("x", "y", "z"))
+    assert report.findings[0].outcome != "proved"

@@ -28,6 +28,8 @@ from .intervals import _mul, _sub, evaluate, point_value, poly_enclosure
 from .tape import Tape
 
 _STEP = re.compile(r"(\d+)([LR])")
+#: Relative slack on bounds built from CasADi's derivative tapes (their constants are folded).
+DERIVATIVE_SLACK = 2.0 ** -40
 
 
 @dataclass
@@ -123,25 +125,30 @@ def upper_bound(problem: Problem, lo: list[float], hi: list[float], depth: int =
     """An upper bound of the margin on the box and the faces it was found on (a list of
     levels, each a list of [dimension, "L"|"R"] fixed at the lower/upper end)."""
     _, ohi, jumpy = evaluate(problem.margin, lo, hi)
-    bound = ohi[0] if ohi[0] == ohi[0] else math.inf
+    if ohi[0] != ohi[0]:
+        return math.inf, []  # undefined somewhere on the box: nothing can be certified there
+    bound = ohi[0]
     if problem.poly is not None and not certified(bound, problem.strict):
         high = poly_enclosure(problem.poly, lo, hi)[1]
         bound = min(bound, high) if high == high else bound
     if certified(bound, problem.strict) or jumpy:
         return bound, []
-    glo, ghi, _ = evaluate(problem.gradient, lo, hi)
+    glo, ghi, gradient_jumps = evaluate(problem.gradient, lo, hi)
     if problem.poly_gradient is not None:
         for d, terms in enumerate(problem.poly_gradient):
             a, b = poly_enclosure(terms, lo, hi)
             if a == a:
                 glo[d], ghi[d] = (a, b) if glo[d] != glo[d] else (max(glo[d], a), min(ghi[d], b))
     centre = [midpoint(a, b) for a, b in zip(lo, hi)]
-    if problem.hessian is not None and any(not (a >= 0.0 or b <= 0.0) for a, b in zip(glo, ghi)):
+    # The gradient's own mean-value form needs a continuous gradient (abs, max: sign jumps).
+    if problem.hessian is not None and not gradient_jumps and any(not (a >= 0.0 or b <= 0.0)
+                                                                  for a, b in zip(glo, ghi)):
         glo, ghi = refine_gradient(problem, lo, hi, centre, glo, ghi)
     fc = point_value(problem.margin, centre)[0]
     if fc.is_finite():
         mvf = float(fc.upper())
         mvf = math.nextafter(mvf, math.inf)
+        scale = abs(mvf)
         for d in range(len(lo)):
             if lo[d] == hi[d]:
                 continue
@@ -149,8 +156,13 @@ def upper_bound(problem: Problem, lo: list[float], hi: list[float], depth: int =
                 mvf = math.inf
                 break
             offset = _sub(lo[d], hi[d], centre[d], centre[d])
-            mvf = mvf + _mul(glo[d], ghi[d], *offset)[1]
-            mvf = math.nextafter(mvf, math.inf)
+            term = _mul(glo[d], ghi[d], *offset)[1]
+            scale += abs(term)
+            mvf = math.nextafter(mvf + term, math.inf)
+        # CasADi folds the constants of its symbolic derivatives to doubles (d(x/3)/dx is the
+        # double nearest 1/3), so the gradient tape is the derivative of a function within
+        # rounding of the margin: the mean-value bound must hold with a relative slack.
+        mvf = mvf + DERIVATIVE_SLACK * scale
         bound = min(bound, mvf)
     if certified(bound, problem.strict) or depth > len(lo):
         return bound, []
@@ -159,10 +171,11 @@ def upper_bound(problem: Problem, lo: list[float], hi: list[float], depth: int =
     for d in range(len(lo)):
         if lo[d] == hi[d] or glo[d] != glo[d]:
             continue
-        if glo[d] >= 0.0:
+        # A sign decided with room to spare: the derivative tape's constants are folded.
+        if glo[d] > DERIVATIVE_SLACK * abs(ghi[d]):
             fixes.append([d, "R"])
             face_lo[d] = hi[d]
-        elif ghi[d] <= 0.0:
+        elif ghi[d] < -DERIVATIVE_SLACK * abs(glo[d]):
             fixes.append([d, "L"])
             face_hi[d] = lo[d]
     if fixes:
@@ -200,6 +213,8 @@ def refine_gradient(problem: Problem, lo, hi, centre, glo, ghi):
                 a, b = -math.inf, math.inf
                 break
             a, b = math.nextafter(a + tl, -math.inf), math.nextafter(b + th, math.inf)
+        room = DERIVATIVE_SLACK * (abs(a) + abs(b))
+        a, b = a - room, b + room
         if glo[i] != glo[i]:
             new_lo[i], new_hi[i] = a, b
         else:

@@ -31,6 +31,7 @@ import hybrid
 from .tape import Tape, polynomial
 
 _STEP = re.compile(r"(\d+)([LR])")
+SLACK = 2.0 ** -40  # as verification.boxes.DERIVATIVE_SLACK, written again: the checker shares no search code
 
 
 @dataclass
@@ -162,6 +163,23 @@ def _flag(value):
     return iv.mpf(1) if value is True else iv.mpf(0) if value is False else iv.mpf([0, 1])
 
 
+def _atan2(y, x):
+    """atan2 on intervals (mpmath.iv's own is wrong on the branch cut): [-pi, pi] when the box
+    meets the cut x <= 0, y = 0 (or the origin); otherwise atan2 has no critical point and is
+    monotone along each edge, so its range is the hull of the four corners, each computed at
+    60 bits more than the working precision and widened outward by far more than its error."""
+    import mpmath
+
+    if x.a <= 0 and y.a <= 0 <= y.b and not (x.a == x.b and y.a == y.b):
+        pi = iv.pi
+        return iv.mpf([-pi.b, pi.b])
+    with mpmath.workprec(iv.prec + 60):
+        values = [mpmath.atan2(yy, xx) for yy in (y.a.a, y.b.b) for xx in (x.a.a, x.b.b)]
+        low, high = min(values), max(values)
+        room = mpmath.mpf(2) ** (-(iv.prec - 8)) * (abs(low) + abs(high) + 1)
+        return iv.mpf([low - room, high + room])
+
+
 def _op(code, x, y):
     if code == ca.OP_ADD:
         return x + y
@@ -196,13 +214,13 @@ def _op(code, x, y):
     if code in (ca.OP_SIN, ca.OP_COS, ca.OP_TAN):
         return {ca.OP_SIN: iv.sin, ca.OP_COS: iv.cos, ca.OP_TAN: iv.tan}[code](x)
     if code == ca.OP_ATAN:
-        return iv.atan2(x, iv.mpf(1))
+        return _atan2(x, iv.mpf(1))
     if code in (ca.OP_ASIN, ca.OP_ACOS):
         if x.a < -1 or x.b > 1:
             return None
         rest = 1 - x ** 2
         root = iv.sqrt(iv.mpf([0 if rest.a < 0 else rest.a.a, rest.b.b]))
-        return iv.atan2(x, root) if code == ca.OP_ASIN else iv.atan2(root, x)
+        return _atan2(x, root) if code == ca.OP_ASIN else _atan2(root, x)
     if code == ca.OP_SINH:
         return (iv.exp(x) - iv.exp(-x)) / 2
     if code == ca.OP_COSH:
@@ -216,7 +234,7 @@ def _op(code, x, y):
     if code == ca.OP_FMAX:
         return iv.mpf([x.a if x.a > y.a else y.a, x.b if x.b > y.b else y.b])
     if code == ca.OP_ATAN2:
-        return iv.atan2(x, y)
+        return _atan2(x, y)
     if code == ca.OP_HYPOT:
         return iv.sqrt(x ** 2 + y ** 2)
     if code == ca.OP_ASSIGN:
@@ -287,6 +305,7 @@ def _evaluate(tape: Tape, box: list) -> tuple[list, bool]:
             y = w[b] if code in _BINARY else None
             if x is None or (code in _BINARY and y is None):
                 w[o] = None
+                jumps = True
                 continue
             if code == ca.OP_ATAN2 and y.a <= 0 and x.a <= 0 <= x.b:
                 jumps = True
@@ -296,6 +315,8 @@ def _evaluate(tape: Tape, box: list) -> tuple[list, bool]:
                 r = None
             if r is not None and not (r.a > -iv.inf and r.b < iv.inf):
                 r = None
+            if r is None:
+                jumps = True
             if code in _JUMPING and r is not None and r.a != r.b:
                 jumps = True
             w[o] = r
@@ -347,11 +368,11 @@ class _Checker:
 
     def gradient(self, box: list, centre: list):
         n = len(box)
-        grads, _ = _evaluate(self.p.gradient, box)
+        grads, gradient_jumps = _evaluate(self.p.gradient, box)
         if self.poly_grad is not None:
             grads = [_intersect(g, _poly(pg, box)) for g, pg in zip(grads, self.poly_grad)]
         hess, jumps = _evaluate(self.p.hessian, box) if self.p.hessian is not None else (None, True)
-        if not jumps:
+        if not jumps and not gradient_jumps:
             at_centre, _ = _evaluate(self.p.gradient, centre)
             for i in range(n):
                 if at_centre[i] is None:
@@ -365,6 +386,9 @@ class _Checker:
                         total = None
                         break
                     total = total + hij * (box[j] - centre[j])
+                if total is not None:
+                    room = SLACK * (abs(total.a) + abs(total.b))
+                    total = iv.mpf([(total.a - room).a, (total.b + room).b])
                 grads[i] = _intersect(grads[i], total)
         return grads
 
@@ -380,9 +404,14 @@ class _Checker:
         if at_centre is None or any(g is None for g, x in zip(grads, box) if x.a != x.b):
             return value
         mvf = at_centre
+        scale = abs(at_centre).b
         for g, x, c in zip(grads, box, centre):
             if x.a != x.b:
-                mvf = mvf + g * (x - c)
+                term = g * (x - c)
+                mvf = mvf + term
+                scale = scale + abs(term).b
+        # The derivative tapes' constants are folded by CasADi: the same relative slack as the search.
+        mvf = mvf + iv.mpf([-SLACK * scale, SLACK * scale])
         return _intersect(value, mvf)
 
     def certified(self, value) -> bool:
@@ -408,11 +437,16 @@ class _Checker:
         if rule != "bound":
             return f"box '{path}': unknown rule '{rule}'"
         for level in faces:
+            # The face argument needs a margin defined and continuous on the box.
+            (value,), jumps = _evaluate(self.p.margin, box)
+            if value is None or jumps:
+                return f"box '{path}': a face is claimed where the margin is undefined or jumps"
             centre = [iv.mpf(x.mid) for x in box]
             grads = self.gradient(box, centre)
             for d, side in level:
                 g = grads[d]
-                if g is None or not ((side == "R" and g >= 0) or (side == "L" and g <= 0)):
+                if g is None or not ((side == "R" and g.a > SLACK * abs(g.b)) or
+                                     (side == "L" and g.b < -SLACK * abs(g.a))):
                     return f"box '{path}': the margin is not monotone in dimension {d} as claimed"
             box = list(box)
             for d, side in level:

@@ -60,8 +60,18 @@ def _exact_sum(a: float, b: float, s: float) -> bool:
     return (a - (s - bb)) + (b - bb) == 0.0
 
 
+_MIN_NORMAL = 2.2250738585072014e-308
+
+
 def _exact_product(a: float, b: float) -> bool:
-    return a == 0.0 or b == 0.0 or math.frexp(a)[0] in (0.5, -0.5) or math.frexp(b)[0] in (0.5, -0.5)
+    """Is a * b exact in floats?  A zero factor, or a power-of-two factor when the product
+    neither underflows nor overflows (a subnormal or infinite result is rounded)."""
+    if a == 0.0 or b == 0.0:
+        return True
+    if not (math.frexp(a)[0] in (0.5, -0.5) or math.frexp(b)[0] in (0.5, -0.5)):
+        return False
+    p = abs(a * b)
+    return _MIN_NORMAL <= p < INF
 
 
 def _add(al, ah, bl, bh):
@@ -337,7 +347,9 @@ def evaluate(tape: Tape, lower: Sequence[float], upper: Sequence[float]) -> tupl
         if f is not None:
             al, ah, bl, bh = lo[a], hi[a], lo[b], hi[b]
             if al != al or bl != bl:
+                # Undefined somewhere on the box: whatever follows may jump there too.
                 lo[o] = hi[o] = NAN
+                jumpy = True
                 continue
             if code == ca.OP_ATAN2 and xl_cut(bl, bh, al, ah):
                 jumpy = True
@@ -364,12 +376,14 @@ def evaluate(tape: Tape, lower: Sequence[float], upper: Sequence[float]) -> tupl
             al, ah = lo[a], hi[a]
             if al != al:
                 lo[o] = hi[o] = NAN
+                jumpy = True
                 continue
             rl, rh = unary[code](al, ah)
         if code in _JUMPS and rl != rh:
             jumpy = True
         if rl != rl or rh != rh or rl == INF or rh == -INF:
             rl = rh = NAN
+            jumpy = True
         lo[o], hi[o] = rl, rh
     return out_lo, out_hi, jumpy
 

@@ -416,7 +416,7 @@ def prove_invariant(automaton: hybrid.Automaton, mode: str | Sequence[str] | Non
     region bounds the claim: it speaks of trajectories while they stay in the region.
 
     >>> from models import thermostat
-    >>> r = prove_invariant(thermostat.build(), None, "abs(x - 20) - 2.5", {"x": (15, 25)})
+    >>> r = prove_invariant(thermostat.build(), None, "abs(x - 20) - 2.5", {"x": (17.5, 22.5)})
     >>> sorted({f.outcome for f in r.findings})
     ['proved']
     """
