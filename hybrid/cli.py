@@ -236,8 +236,8 @@ def cmd_verify(args: argparse.Namespace) -> int:
         result = verification.check_certificate(model, certificate)
         print(result)
         return 0 if result.ok else 1
-    for flag in ("certificate", "json", "plot"):
-        target = getattr(args, flag, None)
+    for flag in ("certificate", "json"):
+        target = getattr(args, flag)
         if target and not Path(target).resolve().parent.is_dir():
             raise hybrid.ModelError(f"--{flag} {target}: the folder does not exist")
     if args.certificate and not args.prove:

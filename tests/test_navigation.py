@@ -290,12 +290,12 @@ def test_the_safe_rules_watchdog_ends_a_chattering_run_as_stuck():
     10,000-jump budget; the safe rules' watchdog ends it in the terminal mode "stuck" after
     200 switches within 0.5 m of the mark."""
     from models.navigation.model import STUCK
-    from models.navigation.scenario import rules_params
+    from models.navigation.scenario import Params, rules_params
 
     scene = random_scenario(10, 41, params=rules_params("safe"))
     result = run(scene, adaptive=False)
     assert result.outcome == "stuck" and result.termination == "terminal"
     assert result.trajectory.final_mode == STUCK and 200 <= result.switches < 300
     assert not result.collided
-    chatter = run(random_scenario(10, 41, params=rules_params("safe").__class__(choice="ellipse")), adaptive=False)
+    chatter = run(random_scenario(10, 41, params=Params(choice="ellipse")), adaptive=False)
     assert chatter.termination == "max_jumps"  # the same rules without the watchdog

@@ -14,7 +14,8 @@ import hybrid
 from models import bouncing_ball, thermostat
 from verification import check_certificate, check_lyapunov, prove_invariant, prove_lyapunov
 from verification.certificate import _evaluate as mp_evaluate
-from verification.intervals import evaluate, point_value
+from verification.intervals import evaluate
+from verification.points import point_value
 from verification.tape import compile_tape
 
 LIN = hybrid.Automaton("lin", ["x", "y"], {}, [hybrid.Mode("m", {"x": "-x + y", "y": "-x - y**3"})], [],

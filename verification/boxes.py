@@ -24,7 +24,8 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from .intervals import _mul, _sub, evaluate, point_value, poly_enclosure
+from .intervals import _mul, _sub, evaluate, poly_enclosure
+from .points import point_value
 from .tape import Tape
 
 _STEP = re.compile(r"(\d+)([LR])")
@@ -231,7 +232,7 @@ def _inside_ball(problem: Problem, lo, hi) -> bool:
         far = max(abs(a - c), abs(b - c))
         far = math.nextafter(far, math.inf)
         total = math.nextafter(total + math.nextafter(far * far, math.inf), math.inf)
-    return total < radius * radius and math.nextafter(radius * radius, -math.inf) > total
+    return total < math.nextafter(radius * radius, -math.inf)
 
 
 def _in_ball_point(problem: Problem, point) -> bool:
