@@ -87,7 +87,11 @@ def test_accuracy_figures_quoted_in_the_docs_are_what_the_script_prints():
                 re.findall(r"ball e = ([\d.]+), (\w+)\s*: zeno, Zeno time error (\S+)", out))
     assert len(zeno) == 4
     semantics = (ROOT / "docs" / "semantics.md").read_text()
-    quoted = (f"to {zeno[('0.8', 'RK45')]} (e = 0.8) and {zeno[('0.9', 'RK45')]} (e = 0.9) with RK45, and to "
+    # RK45's errors are at the rounding level, where the last digit moves with the machine's
+    # floating-point libraries (5.0e-14 on one CI machine, 6.0e-14 on another): the docs
+    # quote the bound, which the script's figures must meet.
+    assert max(float(zeno[(e, "RK45")]) for e in ("0.8", "0.9")) < 1e-12
+    quoted = (f"to under 1e-12 (e = 0.8 and e = 0.9) with RK45, and to "
               f"{zeno[('0.8', 'LSODA')]} (e = 0.8) and {zeno[('0.9', 'LSODA')]} (e = 0.9) with LSODA")
     assert quoted in semantics
     thermostat = re.search(r"thermostat: \d+ switches in 1000 s, largest error (\S+)", out).group(1)
@@ -113,6 +117,8 @@ def test_proof_figures_quoted_in_the_docs_are_the_benchmark_results():
     text = (ROOT / "docs" / "verification.md").read_text()
     lib, poly, nav1, nav2 = (figures["libraries"], figures["polynomial"], figures["navigation_1_worker"],
                              figures["navigation_2_workers"])
+    assert f"the navigation margin, {lib['ops']} operations): {lib['float_arb_us']:.0f} µs per box" in text
+    assert f"its margin tape has {lib['ops']} operations" in text
     assert f"{lib['float_arb_us']:.0f} µs per box with floats and arb against" in text
     assert f"{lib['mpmath_iv_us']:.0f} µs with mpmath.iv ({lib['ratio']:.1f}× slower)" in text
     assert f"| {poly['boxes']} | {poly['seconds']:.3f} |" in text

@@ -6,13 +6,14 @@ import math
 
 import casadi as ca
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from mpmath import iv
 
 import hybrid
 from models import bouncing_ball, thermostat
 from verification import check_certificate, check_lyapunov, prove_invariant, prove_lyapunov
+from verification.lyapunov import lie_derivative
 from verification.certificate import _evaluate as mp_evaluate
 from verification.intervals import evaluate
 from verification.points import point_value
@@ -230,6 +231,7 @@ def test_bad_regions_are_named():
 @settings(max_examples=300, deadline=None)
 @given(a=st.floats(-1e6, 1e6, allow_subnormal=False), b=st.floats(-1e6, 1e6, allow_subnormal=False),
        op=st.sampled_from(["+", "-", "*", "/", "sqrt"]))
+@example(a=4.0, b=2.2250738585072014e-308, op="/")  # overflows: found by Hypothesis
 def test_the_rounded_operations_enclose_the_exact_rational_result(a, b, op):
     """IEEE rounding to nearest can land on either side of the exact result: the
     enclosure of an operation on two floats must hold the exact rational value."""
@@ -247,7 +249,9 @@ def test_the_rounded_operations_enclose_the_exact_rational_result(a, b, op):
     f = {"+": _add, "-": _sub, "*": _mul, "/": _div}[op]
     exact = {"+": fa + fb, "-": fa - fb, "*": fa * fb, "/": fa / fb if b else None}[op]
     lo, hi = f(a, a, b, b)
-    assert Fraction(lo) <= exact <= Fraction(hi)
+    # An overflow rounds out to an infinite end (which evaluate() then reports as undefined).
+    assert lo == -math.inf or Fraction(lo) <= exact
+    assert hi == math.inf or exact <= Fraction(hi)
 
 
 def test_a_jump_in_the_margin_is_not_smoothed_over_by_the_mean_value_form():
@@ -306,10 +310,60 @@ def test_a_product_that_underflows_is_not_taken_as_exact():
     assert hi[0] != hi[0] or hi[0] >= 0.5  # NaN (not certifiable) or an enclosure of the true 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: CasADi folds the derivative's constants to doubles "
-                                       "(d(x/3)/dx is the double nearest 1/3), so a margin within ~1e-16 of 0 "
-                                       "can be certified by the mean-value form (docs/verification.md)")
 def test_a_margin_within_rounding_of_zero_is_not_proved():
     model, report = _one_state("x/3 - 0.3333333333333333*x - 1e-30 - abs(y)",
                                {"x": (-1, 1), "y": (0, 0), "z": (0, 0)}, ("x", "y", "z"))
     assert report.findings[0].outcome != "proved"
+
+
+def test_a_lie_derivative_within_rounding_of_zero_is_not_proved():
+    """V = x/3 - 0.3333333333333333 x along x' = 1: V' = 1/3 - 0.3333333333333333 = +1.85e-17,
+    which CasADi's symbolic derivative folds to exactly 0 (so V' <= 0 was "proved")."""
+    model = hybrid.Automaton("c", ["x"], {}, [hybrid.Mode("m", {"x": "1"})], [],
+                             {"mode": "m", "state": {"x": 0.0}})
+    v = "x/3 - 0.3333333333333333*x"
+    assert float(ca.Function("d", [hybrid.symbolic(model).x], [lie_derivative(model, "m", v)])(0.5)) == 0.0
+    report = prove_lyapunov(model, v, {"x": (0, 1)}, strict=False, max_boxes=300)
+    assert report.findings[0].outcome == "undecided"  # plain floats see 0 too: no counterexample
+
+
+def test_parameters_enter_the_proof_unfolded():
+    """(p/3) x - q x with p = 1, q = 0.3333333333333333 is +1.85e-17 x; substituting the
+    parameters into CasADi folds p/3 to q and the margin to 0."""
+    model = hybrid.Automaton("c", ["x", "z"], {"p": 1.0, "q": 0.3333333333333333},
+                             [hybrid.Mode("m", {"z": "(p/3)*x - q*x"})], [],
+                             {"mode": "m", "state": {"x": 0.0, "z": 0.0}})
+    view = hybrid.symbolic(model)
+    folded = view.numeric(view.expression("m", "(p/3)*x - q*x"))
+    assert float(ca.Function("f", [view.x], [folded])([1.0, 0.0])) == 0.0
+    report = prove_lyapunov(model, "z", {"x": (0.5, 1), "z": (0, 0)}, strict=False, max_boxes=300)
+    assert report.findings[0].outcome == "undecided"
+
+
+@pytest.mark.parametrize("text", ["x*y + sin(x)", "sqrt(x*x + 1)*exp(-y)", "atan2(y, x + 3)", "hypot(x, y + 2)",
+                                  "min(x, y)*abs(x)", "x**2.5 + (x + 2)**y", "tanh(x)/cosh(y)",
+                                  "x*x if x < y else y**3",
+                                  "log(x + 3)*asin(y/2) + acos(x/3) + atan(x*y) + tan(x/2) + sinh(y)"])
+def test_the_derivative_tapes_agree_with_casadi_away_from_rounding(text):
+    """verification.derivatives against CasADi's own jacobian and hessian at points where
+    nothing cancels: the two agree to 1e-12; the interval enclosure of the tape on a point
+    holds CasADi's value to within rounding."""
+    import numpy as np
+
+    from verification.derivatives import jacobian_tape
+    from verification.intervals import evaluate
+    from verification.tape import compile_tape
+
+    model = hybrid.Automaton("c", ["x", "y"], {}, [hybrid.Mode("m", {"x": "0", "y": "0"})], [],
+                             {"mode": "m", "state": {"x": 0.0, "y": 0.0}})
+    view = hybrid.symbolic(model)
+    e = view.expression("m", text)
+    x = view.x
+    gradient = jacobian_tape(compile_tape([x[0], x[1]], [e]))
+    hessian = jacobian_tape(gradient)
+    reference = ca.Function("r", [x], [ca.jacobian(e, x).T, ca.vec(ca.hessian(e, x)[0])])
+    for point in [(0.3, 0.7), (1.1, -0.4), (0.5, 1.2)]:
+        g_ref, h_ref = (np.asarray(v).ravel() for v in reference(point))
+        for tape, ref in ((gradient, g_ref), (hessian, h_ref)):
+            lo, hi, _ = evaluate(tape, list(point), list(point))
+            assert np.allclose(lo, ref, rtol=1e-12, atol=1e-14) and np.allclose(hi, ref, rtol=1e-12, atol=1e-14)

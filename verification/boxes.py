@@ -29,8 +29,6 @@ from .points import point_value
 from .tape import Tape
 
 _STEP = re.compile(r"(\d+)([LR])")
-#: Relative slack on bounds built from CasADi's derivative tapes (their constants are folded).
-DERIVATIVE_SLACK = 2.0 ** -40
 
 
 @dataclass
@@ -149,7 +147,6 @@ def upper_bound(problem: Problem, lo: list[float], hi: list[float], depth: int =
     if fc.is_finite():
         mvf = float(fc.upper())
         mvf = math.nextafter(mvf, math.inf)
-        scale = abs(mvf)
         for d in range(len(lo)):
             if lo[d] == hi[d]:
                 continue
@@ -158,12 +155,7 @@ def upper_bound(problem: Problem, lo: list[float], hi: list[float], depth: int =
                 break
             offset = _sub(lo[d], hi[d], centre[d], centre[d])
             term = _mul(glo[d], ghi[d], *offset)[1]
-            scale += abs(term)
             mvf = math.nextafter(mvf + term, math.inf)
-        # CasADi folds the constants of its symbolic derivatives to doubles (d(x/3)/dx is the
-        # double nearest 1/3), so the gradient tape is the derivative of a function within
-        # rounding of the margin: the mean-value bound must hold with a relative slack.
-        mvf = mvf + DERIVATIVE_SLACK * scale
         bound = min(bound, mvf)
     if certified(bound, problem.strict) or depth > len(lo):
         return bound, []
@@ -172,11 +164,10 @@ def upper_bound(problem: Problem, lo: list[float], hi: list[float], depth: int =
     for d in range(len(lo)):
         if lo[d] == hi[d] or glo[d] != glo[d]:
             continue
-        # A sign decided with room to spare: the derivative tape's constants are folded.
-        if glo[d] > DERIVATIVE_SLACK * abs(ghi[d]):
+        if glo[d] > 0.0:
             fixes.append([d, "R"])
             face_lo[d] = hi[d]
-        elif ghi[d] < -DERIVATIVE_SLACK * abs(glo[d]):
+        elif ghi[d] < 0.0:
             fixes.append([d, "L"])
             face_hi[d] = lo[d]
     if fixes:
@@ -214,8 +205,6 @@ def refine_gradient(problem: Problem, lo, hi, centre, glo, ghi):
                 a, b = -math.inf, math.inf
                 break
             a, b = math.nextafter(a + tl, -math.inf), math.nextafter(b + th, math.inf)
-        room = DERIVATIVE_SLACK * (abs(a) + abs(b))
-        a, b = a - room, b + room
         if glo[i] != glo[i]:
             new_lo[i], new_hi[i] = a, b
         else:

@@ -1,7 +1,7 @@
 """The independent check of a proof certificate (``Report.certificate``).
 
-It shares with the search only the expression compiler (``prove.build_problem`` and
-:mod:`verification.tape`): the boxes are rebuilt from their paths, the tiling of the
+It shares with the search only the expression compiler (``prove.build_problem``,
+:mod:`verification.tape` and :mod:`verification.derivatives`): the boxes are rebuilt from their paths, the tiling of the
 region is checked as a complete binary tree, and every box is re-evaluated here with
 mpmath's interval arithmetic (``mpmath.iv``, directed rounding at ``precision`` bits), not
 with the search's float-and-arb intervals.  Functions mpmath.iv lacks are written through
@@ -31,7 +31,6 @@ import hybrid
 from .tape import Tape, polynomial
 
 _STEP = re.compile(r"(\d+)([LR])")
-SLACK = 2.0 ** -40  # as verification.boxes.DERIVATIVE_SLACK, written again: the checker shares no search code
 
 
 @dataclass
@@ -386,9 +385,6 @@ class _Checker:
                         total = None
                         break
                     total = total + hij * (box[j] - centre[j])
-                if total is not None:
-                    room = SLACK * (abs(total.a) + abs(total.b))
-                    total = iv.mpf([(total.a - room).a, (total.b + room).b])
                 grads[i] = _intersect(grads[i], total)
         return grads
 
@@ -404,14 +400,10 @@ class _Checker:
         if at_centre is None or any(g is None for g, x in zip(grads, box) if x.a != x.b):
             return value
         mvf = at_centre
-        scale = abs(at_centre).b
         for g, x, c in zip(grads, box, centre):
             if x.a != x.b:
                 term = g * (x - c)
                 mvf = mvf + term
-                scale = scale + abs(term).b
-        # The derivative tapes' constants are folded by CasADi: the same relative slack as the search.
-        mvf = mvf + iv.mpf([-SLACK * scale, SLACK * scale])
         return _intersect(value, mvf)
 
     def certified(self, value) -> bool:
@@ -445,8 +437,7 @@ class _Checker:
             grads = self.gradient(box, centre)
             for d, side in level:
                 g = grads[d]
-                if g is None or not ((side == "R" and g.a > SLACK * abs(g.b)) or
-                                     (side == "L" and g.b < -SLACK * abs(g.a))):
+                if g is None or not ((side == "R" and g.a > 0) or (side == "L" and g.b < 0)):
                     return f"box '{path}': the margin is not monotone in dimension {d} as claimed"
             box = list(box)
             for d, side in level:

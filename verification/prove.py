@@ -35,7 +35,8 @@ from .boxes import Problem, SearchResult, search_parallel
 from .lyapunov import lie_derivative
 from .report import Finding, Report
 from .intervals import derivative, polynomial_terms
-from .tape import TapeError, compile_tape, polynomial
+from .derivatives import TapeBuilder, jacobian_tape, to_casadi
+from .tape import Tape, TapeError, compile_tape, polynomial
 
 CERTIFICATE_FORMAT = "hybrid-proof-certificate"
 CERTIFICATE_VERSION = 1
@@ -108,8 +109,9 @@ def _numeric(view, expr: ca.SX, fixed: Mapping[str, float]) -> ca.SX:
 
 @dataclass
 class Compiled:
-    """A condition compiled: the problem for the search, and the SX it came from (the
-    box symbols, the margin, the domain condition and its relations' g, in order)."""
+    """A condition compiled: the problem for the search, the box symbols, and CasADi
+    expressions of exactly what the margin's and the domain's tapes compute (for the
+    plain floating-point check of a counterexample), with the domain condition."""
 
     problem: Problem
     xs: list
@@ -118,37 +120,78 @@ class Compiled:
     domain_g: list
 
 
+class _TapeWriter:
+    """Writes a condition's tapes over the box's states, from the model's own
+    expressions: the parameters and the states held fixed enter as constants of the tape
+    (CasADi's substitution would fold them into other constants), and V' or h' is the
+    exact directional derivative along the flow (:mod:`verification.derivatives`)."""
+
+    def __init__(self, view, names: list[str], fixed: Mapping[str, float]) -> None:
+        self.view = view
+        self.all_names = ["t"] + view.continuous + view.discrete
+        self.symbols = [view.symbols[n] for n in self.all_names] + \
+                       [view.parameters[k] for k in range(view.parameters.numel())]
+        self.builder = TapeBuilder(len(names))
+        b = self.builder
+        self.args = [b.input(names.index(n)) if n in names else b.const(fixed.get(n, math.nan))
+                     for n in self.all_names] + [b.const(float(v)) for v in view.parameter_values]
+
+    def tape(self, exprs: Sequence[ca.SX], extra: Sequence[ca.SX] = ()) -> Tape:
+        return compile_tape(self.symbols + list(extra), list(exprs))
+
+    def inline(self, exprs, extra=(), extra_args=(), args=None) -> list[int]:
+        return self.builder.inline(self.tape(exprs, extra), list(args or self.args) + list(extra_args))
+
+    def rate(self, mode: str, expr: ca.SX) -> int:
+        """The register of d expr/dt along the mode's flow (explicit time included)."""
+        b = self.builder
+        flow = self.view.flow(mode)
+        velocity = self.inline([flow[k] for k in range(flow.numel())])
+        n_cont = len(self.view.continuous)
+        seeds = [b.const(1.0)] + velocity + [None] * (len(self.args) - 1 - n_cont)
+        (_,), (rate,) = b.jvp(self.tape([expr]), self.args, seeds)
+        return b.const(0.0) if rate is None else rate
+
+    def finish(self, outputs: Sequence[int]) -> Tape:
+        return self.builder.finish(outputs)
+
+
 def build_problem(view, spec: Mapping[str, Any]) -> Compiled:
     """A condition's spec (what a certificate records) -> the problem to certify, with its
-    SX margin, box symbols and domain relations.  This and :mod:`verification.tape` are
-    all the search and the checker share."""
+    SX margin, box symbols and domain relations.  This, :mod:`verification.tape` and
+    :mod:`verification.derivatives` are all the search and the checker share."""
     names, lower, upper = _region(view, spec["region"])
     fixed = _fixed(view, names)
     xs = [view.symbols[n] for n in names]
     kind = spec["kind"]
     domain_parts = []
+    writer = _TapeWriter(view, names, fixed)
     where_mode = spec.get("mode") or spec.get("source")
     if spec.get("where"):
         domain_parts.append(view.condition(where_mode, spec["where"]))
+    placeholder = ca.SX.sym("placeholder")
     if kind in ("lyapunov-flow", "invariant-flow"):
         mode = spec["mode"]
         target = spec.get("V") if kind == "lyapunov-flow" else spec["h"]
         rate = lie_derivative(view.automaton, mode, target)
+        value = view.expression(mode, target)
         if kind == "lyapunov-flow":
-            margin = rate + float(spec.get("alpha", 0.0)) * view.expression(mode, target)
+            alpha = float(spec.get("alpha", 0.0))
+            margin, of_rate = rate + alpha * value, placeholder + alpha * value
         else:
-            h = view.expression(mode, target)
+            h = value
             delta = float(spec.get("delta", 0.0))
             style = spec["style"]
             if style == "sublevel":
-                margin = rate
+                margin, of_rate = rate, placeholder
                 domain_parts.append(view.condition(mode, f"({target}) == 0" if delta == 0.0 else
                                                    f"({target}) >= 0 and ({target}) <= {delta!r}"))
             elif style == "level":
-                margin = ca.fabs(rate) - float(spec.get("rate", delta))
+                bound = float(spec.get("rate", delta))
+                margin, of_rate = ca.fabs(rate) - bound, ca.fabs(placeholder) - bound
                 domain_parts.append(view.condition(mode, f"abs({target}) <= {delta!r}"))
             else:  # attractive
-                margin = h * rate
+                margin, of_rate = h * rate, h * placeholder
                 domain_parts.append(view.condition(mode, f"abs({target}) >= {delta!r} and "
                                                    f"abs({target}) <= {float(spec['band'])!r}"))
             invariant = view.invariant(mode)
@@ -156,46 +199,49 @@ def build_problem(view, spec: Mapping[str, Any]) -> Compiled:
             domain_parts.append(invariant)
             if guards:  # urgent transitions: the flow never continues where a guard holds
                 domain_parts.append(Not(guards[0] if len(guards) == 1 else Or(tuple(guards))))
+        margin_register = writer.inline([of_rate], [placeholder], [writer.rate(mode, value)])[0]
     else:  # a jump: lyapunov-jump or invariant-jump
         tr = _transition(view, spec)
         states = view.continuous + view.discrete
         target = spec.get("V") if kind == "lyapunov-jump" else spec["h"]
         before = view.expression(tr.source, target)
-        after = ca.substitute(view.expression(tr.target, target), ca.vertcat(*[view.symbols[s] for s in states]),
+        after_of_state = view.expression(tr.target, target)
+        after = ca.substitute(after_of_state, ca.vertcat(*[view.symbols[s] for s in states]),
                               ca.vertcat(*[tr.reset[s] for s in states]))
         domain_parts.append(tr.guard)
         if kind == "lyapunov-jump":
-            margin = after - before
+            margin, of_after = after - before, placeholder - before
         else:
             delta = float(spec.get("delta", 0.0))
             if spec["style"] == "sublevel":
-                margin = after
+                margin, of_after = after, placeholder
                 domain_parts.append(view.condition(tr.source, f"({target}) <= 0"))
             else:
-                margin = ca.fabs(after) - delta
+                margin, of_after = ca.fabs(after) - delta, ca.fabs(placeholder) - delta
                 domain_parts.append(view.condition(tr.source, f"abs({target}) <= {delta!r}"))
+        reset = writer.inline([tr.reset[s] for s in states])
+        after_args = [writer.args[0]] + reset + writer.args[1 + len(states):]
+        after_register = writer.inline([after_of_state], args=after_args)[0]
+        margin_register = writer.inline([of_after], [placeholder], [after_register])[0]
     margin = _numeric(view, margin, fixed)
     free = {str(s) for s in ca.symvar(margin)} - set(names)
     if free:
         raise hybrid.ModelError(f"{spec['subject']}: the condition depends on {', '.join(sorted(free))}, "
                                 "which the region does not give")
+    margin_tape = writer.finish([margin_register])
     domain = _conjunction(domain_parts)
-    tree, domain_tape, gs = None, None, []
+    tree, domain_tape = None, None
     if domain is not None:
         rels = relations(domain)
         tree = _tree(domain, {id(r): k for k, r in enumerate(rels)})
-        gs = [_numeric(view, r.g, fixed) for r in rels]
-        if gs:
-            domain_tape = compile_tape(xs, gs)
+        if rels:
+            domain_writer = _TapeWriter(view, names, fixed)
+            domain_tape = domain_writer.finish(domain_writer.inline([r.g for r in rels]))
         else:
             tree = ("const", bool(condition_holds(domain, [])))
-    x = ca.vertcat(*xs)
-    gradient = [ca.jacobian(margin, x)[k] for k in range(len(xs))]
-    hessian = ca.densify(ca.jacobian(ca.vertcat(*gradient), x))
-    problem = Problem(names, lower, upper, compile_tape(xs, [margin]), compile_tape(xs, gradient),
-                      bool(spec.get("strict", True)),
-                      hessian=compile_tape(xs, [hessian[i, j] for i in range(len(xs)) for j in range(len(xs))]),
-                      domain=domain_tape, tree=tree)
+    gradient = jacobian_tape(margin_tape)
+    problem = Problem(names, lower, upper, margin_tape, gradient, bool(spec.get("strict", True)),
+                      hessian=jacobian_tape(gradient), domain=domain_tape, tree=tree)
     poly = polynomial(problem.margin)
     if poly is not None:
         problem.poly = polynomial_terms(poly)
@@ -203,7 +249,9 @@ def build_problem(view, spec: Mapping[str, Any]) -> Compiled:
     centre = spec.get("equilibrium")
     if spec.get("exclude", 0.0) and centre is not None:
         problem.ball = ([float(centre.get(n, 0.0)) for n in names], float(spec["exclude"]))
-    return Compiled(problem, xs, margin, domain, gs)
+    x = ca.vertcat(*xs)
+    gs = to_casadi(domain_tape, x) if domain_tape is not None else []
+    return Compiled(problem, xs, to_casadi(margin_tape, x)[0], domain, gs)
 
 
 def _transition(view, spec):
