@@ -6,17 +6,63 @@
 ...     initial={"mode": "on", "state": {"x": 1.0}})
 >>> round(hybrid.simulate(m, 1.0, rtol=1e-10).final_state["x"], 6)
 0.367879
+
+The names below are imported on first use (PEP 562), so ``import hybrid`` and
+``hybrid --help`` do not load scipy, CasADi or networkx until something needs them.
 """
 
-from .errors import ModelError, SimulationError
-from .expr import symbols
-from .graph import draw, to_dot
-from .io import dump, dumps, fingerprint, load
-from .model import Automaton, Event, Mode, Transition, from_dict
-from .simulate import TERMINATIONS, evaluate, simulate
-from .symbolic import SymbolicView, symbolic
-from .trajectory import EventRecord, HybridTrajectory, Jump
+from __future__ import annotations
 
-__all__ = ["Automaton", "Mode", "Transition", "Event", "EventRecord", "HybridTrajectory", "Jump", "ModelError", "SimulationError", "fingerprint",
-           "simulate", "TERMINATIONS", "evaluate", "symbolic", "SymbolicView", "load", "dump", "dumps", "from_dict", "to_dot", "draw", "symbols"]
+import importlib
+import sys
+import types
+
+#: public name -> the submodule defining it
+_WHERE = {
+    "ModelError": "errors", "SimulationError": "errors", "symbols": "expr", "draw": "graph", "to_dot": "graph",
+    "dump": "io", "dumps": "io", "fingerprint": "io", "load": "io", "Automaton": "model", "Event": "model",
+    "Mode": "model", "Transition": "model", "from_dict": "model", "TERMINATIONS": "simulate",
+    "evaluate": "simulate", "simulate": "simulate", "SymbolicView": "symbolic", "symbolic": "symbolic",
+    "EventRecord": "trajectory", "HybridTrajectory": "trajectory", "Jump": "trajectory",
+}
+__all__ = list(_WHERE)
 __version__ = "0.1.0"
+
+
+def _load(name: str):
+    return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+
+
+class _Package(types.ModuleType):
+    """``hybrid.simulate`` and ``hybrid.symbolic`` name both a submodule and a function; the
+    import system stores a submodule on its package when it is first imported, so these two
+    are properties (which win over the stored module): they are always the functions."""
+
+    @property
+    def simulate(self):
+        return _load("simulate")
+
+    @simulate.setter
+    def simulate(self, module) -> None:  # the submodule stays reachable through sys.modules
+        pass
+
+    @property
+    def symbolic(self):
+        return _load("symbolic")
+
+    @symbolic.setter
+    def symbolic(self, module) -> None:
+        pass
+
+    def __getattr__(self, name: str):
+        if name in _WHERE:
+            value = _load(name)
+            setattr(self, name, value)
+            return value
+        raise AttributeError(f"module 'hybrid' has no attribute '{name}'")
+
+    def __dir__(self):
+        return sorted(set(super().__dir__()) | set(_WHERE))
+
+
+sys.modules[__name__].__class__ = _Package

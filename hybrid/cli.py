@@ -12,7 +12,6 @@ import tomllib
 from pathlib import Path
 
 import hybrid
-from hybrid.campaign import CampaignInterrupted
 
 EXAMPLES = {
     "navigate": """examples:
@@ -29,7 +28,11 @@ EXAMPLES = {
     "simulate": """examples:
   hybrid simulate bouncing_ball --t-final 10
   hybrid simulate models/thermostat.toml --t-final 100 --param a=0.2 --plot thermostat.png
-  hybrid simulate my_model.toml --json trajectory.json""",
+  hybrid simulate my_model.toml --json trajectory.json --csv trajectory.csv
+  hybrid simulate bouncing_ball --x0 x=2 --x0 v=0 --t-eval 0:5:501 --method Radau --jacobian exact""",
+    "sweep": """examples:
+  hybrid sweep bouncing_ball --param e=0.5:0.9:5 --t-final 5 --table ball.csv
+  hybrid sweep thermostat --param a=0.05:0.2:4 --param high=21,22 --t-final 100 --out results/sweep""",
     "verify": """examples:
   hybrid verify thermostat
   hybrid verify my_model.toml --lyapunov "x**2 + y**2" --region x=-1:1 --region y=-1:1 --json report.json
@@ -83,15 +86,57 @@ def _format_state(state: dict[str, float]) -> str:
     return ", ".join(f"{k} = {v:.10g}" for k, v in state.items())
 
 
+def _parse_assignment(flag: str, text: str) -> tuple[str, float]:
+    if "=" not in text:
+        raise hybrid.ModelError(f"{flag} '{text}': expected NAME=VALUE")
+    name, value = text.split("=", 1)
+    try:
+        return name.strip(), float(value)
+    except ValueError:
+        raise hybrid.ModelError(f"{flag} '{text}': '{value}' is not a number") from None
+
+
+def _parse_times(text: str) -> list[float]:
+    """--t-eval: START:STOP:N (N evenly spaced times, both ends included) or T1,T2,..."""
+    try:
+        if ":" in text:
+            start, stop, count = text.split(":")
+            n = int(count)
+            if n < 1:
+                raise ValueError
+            return [float(start) + (float(stop) - float(start)) * k / max(n - 1, 1) for k in range(n)]
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise hybrid.ModelError(f"--t-eval '{text}': expected START:STOP:N (N >= 1) or T1,T2,...") from None
+
+
+def _check_outputs(args: argparse.Namespace, flags: tuple[str, ...]) -> None:
+    """Refuse before the run an output file whose folder does not exist."""
+    for flag in flags:
+        target = getattr(args, flag.replace("-", "_"), None)
+        if target and not Path(target).resolve().parent.is_dir():
+            raise hybrid.ModelError(f"--{flag} {target}: the folder does not exist")
+
+
+def _simulate_options(args: argparse.Namespace) -> dict:
+    options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps,
+               "jacobian": args.jacobian}
+    if args.max_step is not None:
+        options["max_step"] = args.max_step
+    return options
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
+    _check_outputs(args, ("plot", "json", "csv"))
     model = _resolve(args.model)
     params = dict(_parse_param(p) for p in args.param)
     if params:
         model = model.with_params(**params)
-    options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps,
-               "progress": sys.stderr.isatty()}
-    if args.max_step is not None:
-        options["max_step"] = args.max_step
+    x0 = dict(_parse_assignment("--x0", item) for item in args.x0) or None
+    options = dict(_simulate_options(args), progress=sys.stderr.isatty(), x0=x0, mode=args.mode,
+                   dense_output=args.dense or bool(args.plot))
+    if args.t_eval:
+        options["t_eval"] = _parse_times(args.t_eval)
     try:
         traj = hybrid.simulate(model, args.t_final, **options)
         error = None
@@ -111,6 +156,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(traj.to_dict()) + "\n")
         print(f"wrote        {args.json}")
+    if args.csv:
+        traj.to_csv(args.csv)
+        print(f"wrote        {args.csv} ({len(traj.t)} rows)")
     if args.plot:
         import matplotlib
 
@@ -118,11 +166,34 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         import matplotlib.pyplot as plt
 
         ax = traj.plot()
-        ax.figure.tight_layout()
-        ax.figure.savefig(args.plot, dpi=120)
+        ax.figure.savefig(args.plot, dpi=120, bbox_inches="tight")
         plt.close(ax.figure)
         print(f"wrote        {args.plot}")
     return 0 if error is None else 1
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from hybrid.sweep import parse_grid, sweep, write_table
+
+    _check_outputs(args, ("table",))
+    model = _resolve(args.model)
+    grid = parse_grid(args.param)
+    rows = sweep(model, grid, args.t_final, out=args.out, workers=args.workers, progress=sys.stderr.isatty(),
+                 force=args.force, **_simulate_options(args))
+    table = Path(args.table) if args.table else (Path(args.out) / "table.csv" if args.out else None)
+    if table is not None:
+        write_table(rows, table)
+    from collections import Counter
+
+    ends = Counter(r["termination"] for r in rows)
+    errors = [r for r in rows if r["status"] == 2]
+    print(f"sweep        {model.name}: {len(rows)} runs over {', '.join(f'{k} ({len(v)} values)' for k, v in grid.items())}")
+    print(f"terminations {', '.join(f'{name} {count}' for name, count in sorted(ends.items()))}")
+    if errors:
+        print(f"errors       {len(errors)} runs (first: run {errors[0]['run']}, {errors[0]['message']})")
+    if table is not None:
+        print(f"wrote        {table}")
+    return 1 if errors else 0
 
 
 def cmd_navigate(args: argparse.Namespace) -> int:
@@ -154,12 +225,11 @@ def cmd_navigate(args: argparse.Namespace) -> int:
 
         from models.navigation.plots import draw_run
 
-        fig, ax = plt.subplots(figsize=(9, 7))
+        fig, ax = plt.subplots(figsize=(9, 7), layout="constrained")
         flags = (f"{args.rules} rules, adaptive function {'off' if args.no_adaptive else 'on'}, "
                  f"safety mode {'off' if args.no_safety else 'on'}")
         draw_run(ax, scenario, result, title=f"seed {args.seed}, {args.obstacles} obstacles, {flags}\n"
                                              f"{result.outcome}, min clearance {result.min_clearance:.3f} m")
-        fig.tight_layout()
         fig.savefig(args.plot, dpi=110)
         plt.close(fig)
         print(f"wrote        {args.plot}")
@@ -286,6 +356,26 @@ def cmd_verify(args: argparse.Namespace) -> int:
     return 1 if any(not r.ok for r in reports) else 0
 
 
+class Formatter(argparse.RawDescriptionHelpFormatter):
+    """Examples kept as written, and every option's default shown (unless its help says it)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, [], argparse.SUPPRESS) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+def _solver_flags(sub: argparse.ArgumentParser) -> None:
+    sub.add_argument("--method", default="LSODA", help="scipy stepper (LSODA, RK45, DOP853, Radau, BDF, RK23)")
+    sub.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance of the stepper")
+    sub.add_argument("--atol", type=float, default=1e-10, help="absolute tolerance of the stepper")
+    sub.add_argument("--max-step", type=float, default=None, help="largest step (default: no limit)")
+    sub.add_argument("--max-jumps", type=int, default=10_000, help="stop after this many jumps")
+    sub.add_argument("--jacobian", choices=["exact", "finite-difference"], default="exact",
+                     help="the flow's Jacobian for implicit steppers: CasADi's exact one or scipy's approximation")
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="hybrid", description="Hybrid automata: simulate, draw and verify.")
     top.add_argument("--verbose", action="store_true", help="show the traceback of an error")
@@ -293,7 +383,7 @@ def parser() -> argparse.ArgumentParser:
 
     nav = sub.add_parser("navigate", help="the main job: one navigation run on an embedded default scene",
                          description=NAVIGATE_FIELDS, epilog=EXAMPLES["navigate"],
-                         formatter_class=argparse.RawDescriptionHelpFormatter)
+                         formatter_class=Formatter)
     nav.add_argument("--obstacles", type=int, default=10, help="obstacles in the random environment (default 10)")
     nav.add_argument("--seed", type=int, default=1, help="the random environment (default 1)")
     nav.add_argument("--rules", choices=["safe", "paper"], default="safe",
@@ -306,18 +396,18 @@ def parser() -> argparse.ArgumentParser:
     nav.set_defaults(run=cmd_navigate)
 
     camp = sub.add_parser("campaign", help="the statistical study (resumable, local pool or Dask)",
-                          epilog=EXAMPLES["campaign"], formatter_class=argparse.RawDescriptionHelpFormatter)
-    camp.add_argument("--runs", type=int, default=1000)
-    camp.add_argument("--obstacles", type=int, default=10)
-    camp.add_argument("--seed", type=int, default=0)
+                          epilog=EXAMPLES["campaign"], formatter_class=Formatter)
+    camp.add_argument("--runs", type=int, default=1000, help="environments (each run with and without the compared feature)")
+    camp.add_argument("--obstacles", type=int, default=10, help="obstacles per environment")
+    camp.add_argument("--seed", type=int, default=0, help="seed of the first environment")
     camp.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     camp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler")
-    camp.add_argument("--no-safety", action="store_true")
+    camp.add_argument("--no-safety", action="store_true", help="without the safety mode")
     camp.add_argument("--moving", type=float, default=0.0, help="share of moving obstacles (0..1)")
     camp.add_argument("--compare", choices=["adaptive", "planned", "perceived"], default="adaptive",
                       help="adaptive: with/without AF (default); planned: planned vs reactive; perceived: "
                            "perceived vs known obstacles (both with AF)")
-    camp.add_argument("--t-final", type=float, default=200.0)
+    camp.add_argument("--t-final", type=float, default=200.0, help="longest run, in seconds")
     camp.add_argument("--out", default="results/study",
                       help="output directory: resumable; refused if started with other parameters")
     camp.add_argument("--force", action="store_true",
@@ -327,26 +417,43 @@ def parser() -> argparse.ArgumentParser:
     camp.set_defaults(run=cmd_campaign)
 
     figs = sub.add_parser("figures", help="regenerate every figure of the docs",
-                          epilog=EXAMPLES["figures"], formatter_class=argparse.RawDescriptionHelpFormatter)
-    figs.add_argument("--out", default="docs/figures")
+                          epilog=EXAMPLES["figures"], formatter_class=Formatter)
+    figs.add_argument("--out", default="docs/figures", help="folder for the PNG files")
     figs.set_defaults(run=cmd_figures)
 
     sim = sub.add_parser("simulate", help="simulate a model file or a shipped model",
-                         epilog=EXAMPLES["simulate"], formatter_class=argparse.RawDescriptionHelpFormatter)
+                         epilog=EXAMPLES["simulate"], formatter_class=Formatter)
     sim.add_argument("model", help="a .toml/.json model file, or the name of a shipped model")
-    sim.add_argument("--t-final", type=float, default=10.0, help="end time (default 10)")
+    sim.add_argument("--t-final", type=float, default=10.0, help="end time")
+    sim.add_argument("--x0", action="append", default=[], metavar="NAME=VALUE",
+                     help="initial value of a state (repeatable; the others keep the model's)")
+    sim.add_argument("--mode", default=None, help="initial mode (default: the model's)")
     sim.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
-    sim.add_argument("--method", default="LSODA", help="scipy stepper (LSODA, RK45, DOP853, Radau, BDF, RK23)")
-    sim.add_argument("--rtol", type=float, default=1e-8)
-    sim.add_argument("--atol", type=float, default=1e-10)
-    sim.add_argument("--max-step", type=float, default=None)
-    sim.add_argument("--max-jumps", type=int, default=10_000)
-    sim.add_argument("--plot", metavar="PNG", help="write a plot of the states")
-    sim.add_argument("--json", metavar="FILE", help="write the trajectory as JSON")
+    _solver_flags(sim)
+    sim.add_argument("--t-eval", metavar="START:STOP:N|T1,T2,...", default=None,
+                     help="the flow samples to keep (default: every solver step); jump samples are always kept")
+    sim.add_argument("--dense", action="store_true", help="keep the solver's dense output (--plot implies it)")
+    sim.add_argument("--plot", metavar="PNG", help="write a plot of the states, from the dense output")
+    sim.add_argument("--json", metavar="FILE", help="write the trajectory (samples, outputs, jumps) as JSON")
+    sim.add_argument("--csv", metavar="FILE", help="write the samples as CSV: t, j, mode, states, outputs")
     sim.set_defaults(run=cmd_simulate)
 
+    swp = sub.add_parser("sweep", help="simulate a grid of parameter values on all cores, into one table",
+                         epilog=EXAMPLES["sweep"], formatter_class=Formatter)
+    swp.add_argument("model", help="a .toml/.json model file, or the name of a shipped model")
+    swp.add_argument("--param", action="append", default=[], required=True,
+                     metavar="NAME=LOW:HIGH:N|V1,V2,...",
+                     help="a parameter's values: N evenly spaced from LOW to HIGH, or a list (repeat for a grid)")
+    swp.add_argument("--t-final", type=float, default=10.0, help="end time")
+    _solver_flags(swp)
+    swp.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    swp.add_argument("--out", default=None, help="campaign folder: one file per run, resumable")
+    swp.add_argument("--force", action="store_true", help="start afresh in a folder started with other parameters")
+    swp.add_argument("--table", metavar="CSV", default=None, help="the table (default: OUT/table.csv)")
+    swp.set_defaults(run=cmd_sweep)
+
     ver = sub.add_parser("verify", help="structural checks, and a Lyapunov check with --lyapunov",
-                         epilog=EXAMPLES["verify"], formatter_class=argparse.RawDescriptionHelpFormatter)
+                         epilog=EXAMPLES["verify"], formatter_class=Formatter)
     ver.add_argument("model", help="a .toml/.json model file, or the name of a shipped model")
     ver.add_argument("--lyapunov", metavar="EXPR", help="a Lyapunov candidate V (text expression)")
     ver.add_argument("--region", action="append", default=[], metavar="NAME=LOW:HIGH",
@@ -379,7 +486,7 @@ def parser() -> argparse.ArgumentParser:
     ver.set_defaults(run=cmd_verify)
 
     graph = sub.add_parser("graph", help="the mode graph as Graphviz DOT or an image",
-                           epilog=EXAMPLES["graph"], formatter_class=argparse.RawDescriptionHelpFormatter)
+                           epilog=EXAMPLES["graph"], formatter_class=Formatter)
     graph.add_argument("model", help="a .toml/.json model file, or the name of a shipped model")
     graph.add_argument("--out", help="output .dot, .png, .svg or .pdf (default: DOT on stdout)")
     graph.set_defaults(run=cmd_graph)
@@ -399,7 +506,8 @@ def main(argv: list[str] | None = None) -> int:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"hybrid: error: {message}", file=sys.stderr)
         # Ctrl-C in a campaign: the finished runs are kept, and the shell sees an interrupt.
-        return 130 if isinstance(exc, CampaignInterrupted) else 2
+        campaign = sys.modules.get("hybrid.campaign")  # imported only by the commands that run campaigns
+        return 130 if campaign is not None and isinstance(exc, campaign.CampaignInterrupted) else 2
 
 
 if __name__ == "__main__":

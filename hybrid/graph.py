@@ -34,6 +34,30 @@ def _quote(text: str) -> str:
     return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
 
 
+def mode_text(mode) -> str:
+    """A mode's box: its name, flow and invariant, one per line (the DOT node's label)."""
+    lines = [mode.name] + [f"{s}' = {e}" for s, e in mode.flow.items()]
+    if mode.invariant:
+        lines.append(f"inv: {mode.invariant}")
+    return "\n".join(lines)
+
+
+def transition_text(tr) -> str:
+    """A transition's label: its name, for-each, [guard], resets and priority, one per line."""
+    parts = []
+    if tr.label:
+        parts.append(tr.label)
+    if tr.foreach:
+        (index, over), = tr.foreach.items()
+        parts.append(f"for {index} in {over}")
+    parts.append(f"[{tr.guard}]")
+    if tr.reset:
+        parts.append(", ".join(f"{s} := {e}" for s, e in tr.reset.items()))
+    if tr.priority:
+        parts.append(f"priority {tr.priority}")
+    return "\n".join(parts)
+
+
 def to_dot(automaton: "Automaton") -> str:
     """Graphviz DOT text of the mode graph (written here rather than through
     pydot/pygraphviz, which would add a dependency for a few lines of text).
@@ -45,97 +69,117 @@ def to_dot(automaton: "Automaton") -> str:
     lines = [f"digraph {_quote(automaton.name)} {{", "  rankdir=LR;", "  node [shape=box, style=rounded];"]
     lines.append('  __start [shape=point, label=""];')
     for mode in automaton.modes:
-        flow = "\\n".join(f"{s}' = {e}" for s, e in mode.flow.items())
-        inv = f"\\ninv: {mode.invariant}" if mode.invariant else ""
-        label = f"{mode.name}\\n{flow}{inv}".replace('"', '\\"')
         shape = ", peripheries=2" if mode.terminal else ""
-        lines.append(f'  {_quote(mode.name)} [label="{label}"{shape}];')
+        lines.append(f"  {_quote(mode.name)} [label={_quote(mode_text(mode))}{shape}];")
     lines.append(f"  __start -> {_quote(automaton.initial['mode'])};")
     for tr in automaton.transitions:
-        parts = []
-        if tr.label:
-            parts.append(tr.label)
-        if tr.foreach:
-            (index, over), = tr.foreach.items()
-            parts.append(f"for {index} in {over}")
-        parts.append(f"[{tr.guard}]")
-        if tr.reset:
-            parts.append(", ".join(f"{s} := {e}" for s, e in tr.reset.items()))
-        if tr.priority:
-            parts.append(f"priority {tr.priority}")
-        lines.append(f"  {_quote(tr.source)} -> {_quote(tr.target)} [label={_quote(chr(10).join(parts))}];")
+        lines.append(f"  {_quote(tr.source)} -> {_quote(tr.target)} [label={_quote(transition_text(tr))}];")
     lines.append("}")
     return "\n".join(lines) + "\n"
 
 
-def draw(automaton: "Automaton", path: str, guards: bool | None = None) -> None:
-    """Draw the mode graph to an image with matplotlib (no Graphviz needed).
+def draw(automaton: "Automaton", path: str, *, engine: str = "auto") -> str:
+    """Draw the mode graph to an image (.png, .svg or .pdf) carrying what the DOT carries:
+    each mode's flow and invariant, each transition's label, guard, resets and priority,
+    the initial-mode arrow, terminal modes doubled.  ``engine="graphviz"`` lays it out
+    with Graphviz's ``dot`` program, ``"networkx"`` with matplotlib and networkx;
+    ``"auto"`` (default) uses Graphviz when ``dot`` is installed.  Returns the engine used."""
+    import shutil
+    import subprocess
 
-    Parallel transitions share one arrow whose label lists them; a transition is
-    shown by its label, or by its guard when it has none (``guards=True`` shows
-    guards always; the default does so for small graphs only)."""
-    import math
-
+    if engine not in ("auto", "graphviz", "networkx"):
+        raise ValueError(f"draw: engine must be 'auto', 'graphviz' or 'networkx', not {engine!r}")
+    dot = shutil.which("dot")
+    if engine == "graphviz" and dot is None:
+        raise FileNotFoundError("draw: Graphviz's 'dot' program is not installed (engine='networkx' needs none)")
+    if dot is not None and engine != "networkx":
+        kind = str(path).rsplit(".", 1)[-1].lower()
+        subprocess.run([dot, f"-T{kind}", "-o", str(path)], input=to_dot(automaton).encode(), check=True,
+                       capture_output=True)
+        return "graphviz"
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    from matplotlib.patches import FancyArrowPatch
 
-    graph = mode_graph(automaton)
-    n = len(graph)
-    if guards is None:
-        guards = graph.number_of_edges() <= 4
-    size = 4.5 + 2.0 * math.sqrt(n)
-    fig, ax = plt.subplots(figsize=(size + 2, size))
-    if n > 2:
-        pos = nx.circular_layout(graph, scale=1.0)
-    else:
-        pos = {node: (float(k), 0.0) for k, node in enumerate(graph)}
-    centre = (sum(p[0] for p in pos.values()) / n, sum(p[1] for p in pos.values()) / n)
-    colors = ["#cde" if not graph.nodes[v]["terminal"] else "#dec" for v in graph]
-    nx.draw_networkx_nodes(graph, pos, ax=ax, node_color=colors, node_size=2600, edgecolors="k")
-    nx.draw_networkx_labels(graph, pos, ax=ax, font_size=9)
-    texts: dict[tuple[str, str], list[str]] = {}
-    for u, v, data in graph.edges(data=True):
-        name = data["label"] or ""
-        if guards or not name:
-            name = (name + "\n" if name else "") + f"[{data['guard']}]"
-        if data["foreach"]:
-            (index, over), = data["foreach"].items()
-            name += f" (for each {index} in {over})"
-        texts.setdefault((u, v), []).append(name)
-    for (u, v), names in texts.items():
-        (x0, y0), (x1, y1) = pos[u], pos[v]
-        text = "\n".join(names)
-        if u == v:
-            # Self-loops point away from the layout's centre; networkx sizes them in screen
-            # units, which overflow small figures, so they are drawn here.
-            dx, dy = x0 - centre[0], y0 - centre[1]
-            norm = math.hypot(dx, dy) or 1.0
-            ux, uy = (dx / norm, dy / norm) if n > 1 else (0.0, 1.0)
-            px, py = -uy, ux
-            a = (x0 + 0.16 * ux + 0.1 * px, y0 + 0.16 * uy + 0.1 * py)
-            b = (x0 + 0.16 * ux - 0.1 * px, y0 + 0.16 * uy - 0.1 * py)
-            ax.add_patch(FancyArrowPatch(a, b, arrowstyle="-|>", mutation_scale=14,
-                                         connectionstyle="arc3,rad=-1.9", color="k"))
-            lx, ly = x0 + 0.5 * ux, y0 + 0.5 * uy
-        else:
-            rad = 0.2
-            nx.draw_networkx_edges(graph, pos, edgelist=[(u, v)], ax=ax, arrows=True, arrowsize=18,
-                                   connectionstyle=f"arc3,rad={rad}", node_size=2600)
-            # Midpoint of matplotlib's arc3 Bezier curve: chord middle + rad/2 * (dy, -dx).
-            lx = (x0 + x1) / 2 + 0.5 * rad * (y1 - y0)
-            ly = (y0 + y1) / 2 - 0.5 * rad * (x1 - x0)
-        ax.text(lx, ly, text, ha="center", va="center", fontsize=7,
-                bbox={"fc": "white", "ec": "0.8", "alpha": 0.9})
-    ax.set_title(automaton.name)
-    xs = [p[0] for p in pos.values()]
-    ys = [p[1] for p in pos.values()]
-    ax.set_xlim(min(xs) - 0.9, max(xs) + 0.9)
-    ax.set_ylim(min(ys) - 0.8, max(ys) + 0.8)
-    ax.set_aspect("equal")
-    ax.axis("off")
-    fig.tight_layout()
+    fig = draw_figure(automaton)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+    return "networkx"
+
+
+def draw_figure(automaton: "Automaton"):
+    """The mode graph as a matplotlib figure (networkx layout, modes as rounded boxes
+    sized to their text, arrows clipped at the boxes, labels on white)."""
+    import math
+
+    import matplotlib.pyplot as plt
+
+    graph = mode_graph(automaton)
+    modes = {m.name: m for m in automaton.modes}
+    n = len(graph)
+    spread = 3.4 * max(1.0, math.sqrt(n) / 1.4)
+    if n <= 2:
+        pos = {node: (spread * k, 0.0) for k, node in enumerate(graph)}
+    else:
+        pos = {k: (spread * x, spread * y) for k, (x, y) in nx.circular_layout(graph).items()}
+    xs = [p[0] for p in pos.values()]
+    ys = [p[1] for p in pos.values()]
+    x_lim = (min(xs) - 2.4, max(xs) + 2.0)
+    y_lim = (min(ys) - 1.8, max(ys) + 2.2)
+    fig, ax = plt.subplots(figsize=(min(1.25 * (x_lim[1] - x_lim[0]), 22), min(1.25 * (y_lim[1] - y_lim[0]), 22)),
+                           layout="constrained")
+    ax.set_xlim(*x_lim)
+    ax.set_ylim(*y_lim)
+    ax.axis("off")
+    ax.set_title(automaton.name)
+    boxes = {}
+    for name, (x, y) in pos.items():
+        mode = modes[name]
+        boxes[name] = ax.text(x, y, mode_text(mode), ha="center", va="center", fontsize=8, zorder=3, gid="mode",
+                              bbox={"boxstyle": "round,pad=0.5", "fc": "#dde9f5" if not mode.terminal else "#e3f0d8",
+                                    "ec": "k", "lw": 2.2 if mode.terminal else 1.0})
+    fig.canvas.draw()  # the boxes' sizes, for the loops and the initial arrow
+    to_data = ax.transData.inverted()
+    extent = {}
+    for name, text in boxes.items():
+        (a, b), (c, d) = to_data.transform(text.get_bbox_patch().get_window_extent())
+        extent[name] = (min(a, c), min(b, d), max(a, c), max(b, d))
+    centre = (sum(xs) / n, sum(ys) / n)
+    labels: dict[tuple[str, str], list[str]] = {}
+    for tr in automaton.transitions:
+        labels.setdefault((tr.source, tr.target), []).append(transition_text(tr))
+    arrow = {"arrowstyle": "-|>", "mutation_scale": 14, "color": "k", "lw": 1.0}
+    for (u, v), texts in labels.items():
+        text = "\n\n".join(texts)
+        (x0, y0), (x1, y1) = pos[u], pos[v]
+        if u == v:
+            # A loop on the side of the box away from the layout's centre (the top for one mode).
+            left, bottom, right, top = extent[u]
+            up = y0 >= centre[1] or n == 1
+            edge = top if up else bottom
+            half = (right - left) / 4
+            chord = 2 * half
+            height = 0.8
+            rad = (-2 if up else 2) * height / chord
+            ax.annotate("", xy=(x0 + half, edge), xytext=(x0 - half, edge), zorder=2,
+                        arrowprops=dict(arrow, connectionstyle=f"arc3,rad={rad}", shrinkA=0, shrinkB=0))
+            lx, ly = x0, edge + (height + 0.1 if up else -height - 0.1)
+            va = "bottom" if up else "top"
+        else:
+            rad = 0.25 if (v, u) in labels else 0.0
+            ax.annotate("", xy=(x1, y1), xytext=(x0, y0), zorder=2,
+                        arrowprops=dict(arrow, connectionstyle=f"arc3,rad={rad}", shrinkA=2, shrinkB=2,
+                                        patchA=boxes[u].get_bbox_patch(), patchB=boxes[v].get_bbox_patch()))
+            lx = (x0 + x1) / 2 + 0.5 * rad * (y1 - y0)
+            ly = (y0 + y1) / 2 - 0.5 * rad * (x1 - x0)
+            va = "center"
+        ax.text(lx, ly, text, ha="center", va=va, fontsize=7, zorder=4, gid="transition",
+                bbox={"boxstyle": "round,pad=0.3", "fc": "white", "ec": "0.75"})
+    start = automaton.initial["mode"]
+    left, bottom, right, top = extent[start]
+    sy = (bottom + top) / 2
+    ax.plot([left - 0.9], [sy], "ko", ms=5, zorder=3)
+    ax.annotate("", xy=(left, sy), xytext=(left - 0.9, sy), gid="initial",
+                arrowprops=dict(arrow, shrinkA=0, shrinkB=1))
+    return fig

@@ -297,7 +297,7 @@ class Automaton:
                 raise ModelError(f"initial.state '{key}': value {number} is not finite")
             if key in self.discrete and number != int(number):
                 raise ModelError(f"initial.state '{key}': discrete state needs an integer, got {number}")
-            values[key] = number
+            values[key] = int(number) if key in self.discrete else number
         missing = [s for s in self.all_states if s not in values]
         if missing:
             raise ModelError(f"initial.state: no value for {', '.join(missing)}")

@@ -236,6 +236,9 @@ class Run(Flows):
             segments = [_mirrored(seg) for seg in segments]
         return HybridTrajectory(t=sign * np.asarray(rec.t, dtype=float), j=rec.j, mode=rec.mode,
                                 x=np.array(rec.x).reshape(len(rec.t), -1), state_names=rec.names, jumps=jumps,
+                                discrete=automaton.discrete,
+                                output_names=list(dict.fromkeys(n for info in analysis.modes.values()
+                                                                for n in info.outputs)),
                                 termination=termination, message=message,
                                 zeno_time=None if zeno_time is None else sign * zeno_time, segments=segments,
                                 outputs_fn=outputs_fn, automaton_name=automaton.name, stats=dict(self.counts),

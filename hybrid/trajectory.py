@@ -66,7 +66,7 @@ class HybridTrajectory:
 
     def __init__(self, *, t, j, mode, x, state_names, jumps, termination, message,
                  zeno_time=None, segments=None, outputs_fn=None, outputs=None, automaton_name="",
-                 stats=None, events=None) -> None:
+                 stats=None, events=None, discrete=(), output_names=None) -> None:
         self.t = np.asarray(t, dtype=float)
         self.j = np.asarray(j, dtype=int)
         self.mode = np.asarray(mode, dtype=str)
@@ -82,6 +82,14 @@ class HybridTrajectory:
         self._segments: list[Segment] = segments or []
         self._outputs_fn = outputs_fn
         self._outputs: dict[str, np.ndarray] = dict(outputs or {})
+        #: The integer-valued states (exported as integers).
+        self.discrete_names = tuple(n for n in discrete if n in self.state_names)
+        self._output_names = list(output_names) if output_names is not None else list(self._outputs)
+
+    @property
+    def output_names(self) -> list[str]:
+        """The names of the outputs the modes declare (in the order first declared)."""
+        return list(self._output_names)
 
     @property
     def nfev(self) -> int:
@@ -109,7 +117,14 @@ class HybridTrajectory:
 
     @property
     def final_state(self) -> dict[str, float]:
-        return dict(zip(self.state_names, map(float, self.x[-1])))
+        return self._typed(self.x[-1])
+
+    def _typed(self, row) -> dict[str, float]:
+        """A sample as {state: value}, discrete states as ints."""
+        return {n: (int(round(v)) if n in self.discrete_names else float(v)) for n, v in zip(self.state_names, row)}
+
+    def _typed_dict(self, values: dict) -> dict:
+        return {n: (int(round(v)) if n in self.discrete_names else v) for n, v in values.items()}
 
     @property
     def final_mode(self) -> str:
@@ -206,32 +221,101 @@ class HybridTrajectory:
                        automaton_name=meta.get("automaton", ""), stats=meta.get("stats"),
                        events=[EventRecord(**ev) for ev in meta.get("events", [])])
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data for JSON: samples, jumps and termination."""
+    def to_dict(self, outputs: list[str] | None = None) -> dict[str, Any]:
+        """Plain data for JSON: samples (discrete states as integers), the modes' outputs
+        (``outputs``: which; default all; None where a sample's mode lacks one), jumps and
+        termination."""
+        columns = [self.state_names.index(n) for n in self.discrete_names]
+        rows = self.x.tolist()
+        for row in rows:
+            for c in columns:
+                row[c] = int(round(row[c]))
+        names = self.output_names if outputs is None else list(outputs)
         return {"automaton": self.automaton_name, "termination": self.termination, "message": self.message,
                 "zeno_time": self.zeno_time, "stats": dict(self.stats), "states": list(self.state_names),
-                "t": self.t.tolist(), "j": self.j.tolist(), "mode": self.mode.tolist(), "x": self.x.tolist(),
-                "jumps": [asdict(jp) for jp in self.jumps], "events": [asdict(ev) for ev in self.events]}
+                "discrete": list(self.discrete_names),
+                "t": self.t.tolist(), "j": self.j.tolist(), "mode": self.mode.tolist(), "x": rows,
+                "outputs": {n: [None if v != v else float(v) for v in self.output(n)] for n in names},
+                "jumps": [dict(asdict(jp), pre=self._typed_dict(jp.pre), post=self._typed_dict(jp.post))
+                          for jp in self.jumps],
+                "events": [dict(asdict(ev), state=self._typed_dict(ev.state)) for ev in self.events]}
+
+    def to_csv(self, path: str | Path, outputs: list[str] | None = None) -> None:
+        """Write the samples as CSV: t, j, mode, the states (discrete ones as integers),
+        then the outputs (empty where a sample's mode lacks one).  Pre- and post-jump
+        samples are both rows (same t, consecutive j)."""
+        import csv
+
+        names = self.output_names if outputs is None else list(outputs)
+        values = [self.output(n) for n in names]
+        discrete = {self.state_names.index(n) for n in self.discrete_names}
+        with open(path, "w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["t", "j", "mode", *self.state_names, *names])
+            for k in range(len(self.t)):
+                states = [int(round(v)) if c in discrete else repr(float(v)) for c, v in enumerate(self.x[k])]
+                outs = ["" if v[k] != v[k] else repr(float(v[k])) for v in values]
+                writer.writerow([repr(float(self.t[k])), int(self.j[k]), self.mode[k], *states, *outs])
 
     # -------------------------------------------------------------- views
-    def plot(self, states: list[str] | None = None, ax=None):
-        """States against t, one line per flow interval, with dotted jump markers."""
+    def plot(self, states: list[str] | None = None, ax=None, *, shade_modes: bool = True):
+        """States against t: one curve per flow interval (smooth from the dense output
+        when the run kept it, else the samples), the background shaded by mode, each jump
+        drawn once as a dotted step from its pre- to its post-jump value, a Zeno time as one
+        line; the y axis names the states, the legend sits outside the curves.  Returns the axes."""
         import matplotlib.pyplot as plt
+        from matplotlib.collections import LineCollection
+        from matplotlib.patches import Patch
 
-        names = states or list(self.state_names)
+        names = list(states or self.state_names)
+        unknown = [n for n in names if n not in self.state_names]
+        if unknown:
+            raise KeyError(f"no state {', '.join(unknown)} (states: {', '.join(self.state_names)})")
         if ax is None:
-            _, ax = plt.subplots(figsize=(8, 4))
+            _, ax = plt.subplots(figsize=(8, 4), layout="constrained")
+        handles = []
+        modes = list(dict.fromkeys(self.mode.tolist()))
+        if shade_modes and len(modes) > 1:
+            shades = {m: plt.get_cmap("Pastel2")(k % 8) for k, m in enumerate(modes)}
+            for start, end, mode in self._mode_spans():
+                ax.axvspan(start, end, color=shades[mode], alpha=0.5, lw=0, zorder=0)
+            handles += [Patch(color=shades[m], alpha=0.5, label=f"mode {m}") for m in modes]
+        curves = list(self._flow_curves())
         for k, name in enumerate(names):
             column = self.state_names.index(name)
-            color = f"C{k}"
-            for n, (ts, xs) in enumerate(self._flow_curves()):
-                ax.plot(ts, xs[:, column], color=color, label=name if n == 0 else None)
-        for jp in self.jumps:
-            ax.axvline(jp.t, color="0.7", lw=0.6, ls=":", zorder=0)
+            color = f"C{k % 10}"
+            for n, (ts, xs) in enumerate(curves):
+                line, = ax.plot(ts, xs[:, column], color=color, lw=1.4)
+                if n == 0:
+                    line.set_label(name)
+                    handles.append(line)
+            steps = [[(jp.t, jp.pre[name]), (jp.t, jp.post[name])] for jp in self.jumps
+                     if name in jp.pre and jp.pre[name] != jp.post[name]]
+            if steps:
+                ax.add_collection(LineCollection(steps, colors=color, linestyles=":", linewidths=0.9))
+        if self.jumps:
+            handles.append(plt.Line2D([], [], color="0.3", ls=":", label=f"jump ({len(self.jumps)})"))
+        if self.zeno_time is not None:
+            handles.append(ax.axvline(self.zeno_time, color="0.2", lw=0.8, ls="--",
+                                      label=f"Zeno time {self.zeno_time:.4g}"))
         ax.set_xlabel("t")
-        ax.legend(loc="best")
+        ax.set_ylabel(", ".join(names) if len(names) <= 4 else "state")
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, frameon=False)
         ax.set_title(f"{self.automaton_name}: {len(self.jumps)} jumps, {self.termination}")
         return ax
+
+    def _mode_spans(self):
+        """(start, end, mode) of each stretch of time spent in one mode."""
+        spans = []
+        for k in range(len(self.t)):
+            mode, t = str(self.mode[k]), float(self.t[k])
+            if spans and spans[-1][2] == mode:
+                spans[-1][1] = t
+            else:
+                if spans:
+                    spans[-1][1] = t
+                spans.append([t, t, mode])
+        return [tuple(span) for span in spans if span[1] > span[0]]
 
     def _flow_curves(self, per_step: int = 8):
         """(t, x) of each flow interval: from the dense output where there is

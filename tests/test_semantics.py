@@ -296,7 +296,15 @@ def test_located_times_are_within_ulps_of_the_crossing_at_every_scale(method, sc
         # a first step ending on, or just before, the crossing
         traj = hybrid.simulate(model, scale, method=method, first_step=fraction * scale)
         assert len(traj.jumps) == 1
-        assert ulps(traj.jumps[0].t, crossing) <= 4, (guard, traj.jumps[0].t)
+        jump = traj.jumps[0]
+        if guard.startswith("u"):
+            # The stepper's own u is off u = t by its rounding (5 ulps for LSODA on scipy 1.17 at
+            # 7e-5): the located time is within 4 ulps of where the *solver's* solution crosses,
+            # which is the exact crossing moved by that error; the pre-jump state is on the guard.
+            assert ulps(jump.pre["u"], crossing) <= 4, (guard, jump.pre)
+            assert ulps(jump.t, crossing) <= 4 + ulps(jump.pre["u"], jump.t), (guard, jump.t, jump.pre)
+        else:
+            assert ulps(jump.t, crossing) <= 4, (guard, jump.t)
 
 
 def test_event_tolerance_is_relative():

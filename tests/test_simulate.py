@@ -376,8 +376,11 @@ def test_plot_and_repr(tmp_path):
     for dense in (False, True):
         traj = hybrid.simulate(bouncing_ball.build(), 2.0, dense_output=dense)
         ax = traj.plot()
-        # One line per state and flow interval (3 bounces: 4 intervals), one marker per jump.
-        assert len(traj.jumps) == 3 and len(ax.lines) == 2 * 4 + 3
+        # One line per state and flow interval (3 bounces: 4 intervals); the jumps drawn once, as
+        # one collection of pre -> post steps for the state that jumps (v; x is continuous).
+        assert len(traj.jumps) == 3 and len(ax.lines) == 2 * 4
+        (steps,) = ax.collections
+        assert len(steps.get_segments()) == 3
         assert sum(len(line.get_xdata()) for line in ax.lines) >= 2 * len(traj.t)
         ax.figure.savefig(tmp_path / "p.png")
         assert (tmp_path / "p.png").stat().st_size > 1000
