@@ -98,16 +98,9 @@ def _parse_assignment(flag: str, text: str) -> tuple[str, float]:
 
 def _parse_times(text: str) -> list[float]:
     """--t-eval: START:STOP:N (N evenly spaced times, both ends included) or T1,T2,..."""
-    try:
-        if ":" in text:
-            start, stop, count = text.split(":")
-            n = int(count)
-            if n < 1:
-                raise ValueError
-            return [float(start) + (float(stop) - float(start)) * k / max(n - 1, 1) for k in range(n)]
-        return [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise hybrid.ModelError(f"--t-eval '{text}': expected START:STOP:N (N >= 1) or T1,T2,...") from None
+    from hybrid.sweep import parse_values
+
+    return parse_values(text, "--t-eval")
 
 
 def _check_outputs(args: argparse.Namespace, flags: tuple[str, ...]) -> None:
@@ -150,9 +143,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"final state  {_format_state(traj.final_state)}")
     if traj.zeno_time is not None:
         print(f"zeno time    {traj.zeno_time:.10g}")
+    if options["dense_output"]:
+        print(f"dense output kept for {traj.flow_intervals} flow intervals")
     stats = traj.stats
     print(f"solver       {args.method}: {stats['steps']} steps, {stats['nfev']} flow evaluations, "
-          f"{stats['njev']} Jacobians, {stats['nlu']} LU decompositions")
+          f"{stats['njev']} Jacobians ({stats.get('exact_jacobians', 0)} exact), {stats['nlu']} LU decompositions")
     if args.json:
         Path(args.json).write_text(json.dumps(traj.to_dict()) + "\n")
         print(f"wrote        {args.json}")
@@ -431,7 +426,7 @@ def parser() -> argparse.ArgumentParser:
     sim.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
     _solver_flags(sim)
     sim.add_argument("--t-eval", metavar="START:STOP:N|T1,T2,...", default=None,
-                     help="the flow samples to keep (default: every solver step); jump samples are always kept")
+                     help="the flow samples to keep (default: every solver step); the start and the jumps are always kept")
     sim.add_argument("--dense", action="store_true", help="keep the solver's dense output (--plot implies it)")
     sim.add_argument("--plot", metavar="PNG", help="write a plot of the states, from the dense output")
     sim.add_argument("--json", metavar="FILE", help="write the trajectory (samples, outputs, jumps) as JSON")

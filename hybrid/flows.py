@@ -77,6 +77,7 @@ class Flows:
                 # CasADi is column-major: the buffer holds J transposed (and, for one state, a
                 # vector of one entry, which scipy rejects as a (1,) Jacobian).
                 matrix = jacobian_eval().reshape(nc, nc).T.copy()
+                counts["exact_jacobians"] += 1
                 if finite(matrix):
                     return matrix
                 # A finite flow can have an infinite derivative (k*sqrt(max(h, 0)) at h = 0):

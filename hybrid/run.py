@@ -119,7 +119,7 @@ class Run(Flows):
         # difference quotient was used instead; scanned_steps: steps the per-step check flagged
         # and the scanner sampled; scans: the scanner's compiled calls (refinements included);
         # direct_steps: flagged steps located without a scan (every moving relation crosses once).
-        self.counts = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0, "jacobian_fallbacks": 0,
+        self.counts = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0, "jacobian_fallbacks": 0, "exact_jacobians": 0,
                        "scanned_steps": 0, "scans": 0, "direct_steps": 0}
         self.active = None
         self.signs: dict[str, np.ndarray] = {}

@@ -41,24 +41,33 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[float]]:
         if "=" not in item:
             raise ModelError(f"--param '{item}': expected NAME=LOW:HIGH:N or NAME=V1,V2,...")
         name, spec = (part.strip() for part in item.split("=", 1))
-        try:
-            if ":" in spec:
-                low, high, count = spec.split(":")
-                n = int(count)
-                if n < 1:
-                    raise ValueError
-                values = [float(low) + (float(high) - float(low)) * k / max(n - 1, 1) for k in range(n)]
-            else:
-                values = [float(v) for v in spec.split(",") if v.strip()]
-        except ValueError:
-            raise ModelError(f"--param '{item}': expected NAME=LOW:HIGH:N (N >= 1) or NAME=V1,V2,... "
-                             f"with numbers") from None
-        if not values or not all(math.isfinite(v) for v in values):
-            raise ModelError(f"--param '{item}': the values must be finite numbers")
+        values = parse_values(spec, f"--param '{item}'")
         if name in grid:
             raise ModelError(f"--param '{item}': '{name}' is given twice")
         grid[name] = values
     return grid
+
+
+def parse_values(text: str, where: str) -> list[float]:
+    """``"LOW:HIGH:N"`` (N evenly spaced values, both ends included) or ``"V1,V2,..."``.
+
+    >>> parse_values("0:1:5", "--t-eval")
+    [0.0, 0.25, 0.5, 0.75, 1.0]
+    """
+    try:
+        if ":" in text:
+            low, high, count = text.split(":")
+            n = int(count)
+            if n < 1:
+                raise ValueError
+            values = [float(low) + (float(high) - float(low)) * k / max(n - 1, 1) for k in range(n)]
+        else:
+            values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ModelError(f"{where}: expected LOW:HIGH:N (N >= 1) or V1,V2,... with numbers, got '{text}'") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise ModelError(f"{where}: the values must be finite numbers, got '{text}'")
+    return values
 
 
 def grid_points(grid: Mapping[str, Sequence[float]]) -> list[dict[str, float]]:
@@ -77,7 +86,8 @@ def _one_run(model: dict, points: list, t_span, options: dict, k: int) -> dict[s
     except SimulationError as exc:
         traj, message = exc.trajectory, str(exc)
     row = {"run": k, "status": traj.status if message == traj.message else 2, "termination": traj.termination,
-           "message": message, "jumps": len(traj.jumps), "t_final": traj.t_final, "zeno_time": traj.zeno_time,
+           "message": message, "jumps": len(traj.jumps), "t_final": traj.t_final,
+           "zeno_time": None if traj.zeno_time is None else float(traj.zeno_time),
            "final_mode": traj.final_mode,
            "steps": traj.stats["steps"], **points[k]}
     row.update({f"final {n}": v for n, v in traj.final_state.items()})
@@ -115,4 +125,4 @@ def write_table(rows: Sequence[Mapping[str, Any]], path: str | Path) -> None:
         writer = csv.DictWriter(handle, fieldnames=columns)
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+            writer.writerow({k: (repr(float(v)) if isinstance(v, float) else v) for k, v in row.items()})

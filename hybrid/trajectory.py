@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -114,6 +115,11 @@ class HybridTrajectory:
     @property
     def t_final(self) -> float:
         return float(self.t[-1]) if len(self.t) else float("nan")
+
+    @property
+    def flow_intervals(self) -> int:
+        """How many flow intervals carry a dense output (0 without ``dense_output=True``)."""
+        return sum(1 for seg in self._segments if seg.interpolants)
 
     @property
     def final_state(self) -> dict[str, float]:
@@ -325,12 +331,16 @@ class HybridTrajectory:
                 sel = self.j == jj
                 yield self.t[sel], self.x[sel]
             return
+        span = max(float(self.t[-1] - self.t[0]), 0.0) if len(self.t) else 0.0
         for seg in self._segments:
             if not seg.interpolants:
                 continue
             ts, xs = [], []
             for k, interp in enumerate(seg.interpolants):
-                grid = np.linspace(seg.times[k], seg.times[k + 1], per_step + 1)[:-1]
+                # At least per_step points a step, and about 1000 over the whole run, so a
+                # long step (a parabola in one step) is still drawn as a curve.
+                share = abs(seg.times[k + 1] - seg.times[k]) / span if span > 0 else 0.0
+                grid = np.linspace(seg.times[k], seg.times[k + 1], max(per_step, int(math.ceil(1000 * share))) + 1)[:-1]
                 ts.append(grid)
                 xs.append(np.asarray(interp(grid)).reshape(-1, len(grid)).T)
             end = np.asarray(seg.interpolants[-1](seg.t_end)).reshape(-1)
