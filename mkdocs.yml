@@ -5,6 +5,7 @@ theme:
   name: mkdocs
 nav:
   - Getting started: index.md
+  - Tutorial (an executed notebook): tutorial.md
   - Modelling language: dsl.md
   - Semantics and simulator options: semantics.md
   - Model library: models.md
@@ -28,5 +29,6 @@ markdown_extensions:
   - toc:
       permalink: true
 exclude_docs: |
+  tutorial.ipynb
   figures/*.py
   scripts/

@@ -16,6 +16,17 @@ from __future__ import annotations
 import importlib
 import sys
 import types
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # for type checkers and the API docs; at run time the names load on first use
+    from .errors import ModelError, SimulationError
+    from .expr import symbols
+    from .graph import draw, to_dot
+    from .io import dump, dumps, fingerprint, load
+    from .model import Automaton, Event, Mode, Transition, from_dict
+    from .simulate import TERMINATIONS, evaluate, simulate
+    from .symbolic import SymbolicView, symbolic
+    from .trajectory import EventRecord, HybridTrajectory, Jump
 
 #: public name -> the submodule defining it
 _WHERE = {
@@ -25,7 +36,10 @@ _WHERE = {
     "evaluate": "simulate", "simulate": "simulate", "SymbolicView": "symbolic", "symbolic": "symbolic",
     "EventRecord": "trajectory", "HybridTrajectory": "trajectory", "Jump": "trajectory",
 }
-__all__ = list(_WHERE)
+__all__ = ["ModelError", "SimulationError", "symbols", "draw", "to_dot", "dump", "dumps", "fingerprint", "load",
+           "Automaton", "Event", "Mode", "Transition", "from_dict", "TERMINATIONS", "evaluate", "simulate",
+           "SymbolicView", "symbolic", "EventRecord", "HybridTrajectory", "Jump"]
+assert sorted(__all__) == sorted(_WHERE)
 __version__ = "0.1.0"
 
 

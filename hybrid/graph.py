@@ -97,23 +97,19 @@ def draw(automaton: "Automaton", path: str, *, engine: str = "auto") -> str:
         subprocess.run([dot, f"-T{kind}", "-o", str(path)], input=to_dot(automaton).encode(), check=True,
                        capture_output=True)
         return "graphviz"
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig = draw_figure(automaton)
+    # A bare Figure (no pyplot): writing a file must not switch a notebook's backend.
+    fig = draw_figure(automaton, pyplot=False)
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
     return "networkx"
 
 
-def draw_figure(automaton: "Automaton"):
+def draw_figure(automaton: "Automaton", *, pyplot: bool = True):
     """The mode graph as a matplotlib figure (networkx layout, modes as rounded boxes
-    sized to their text, arrows clipped at the boxes, labels on white)."""
+    sized to their text, arrows clipped at the boxes, labels on white); ``pyplot=False``
+    makes a bare ``Figure`` that no pyplot backend manages."""
     import math
 
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     graph = mode_graph(automaton)
     modes = {m.name: m for m in automaton.modes}
@@ -127,8 +123,14 @@ def draw_figure(automaton: "Automaton"):
     ys = [p[1] for p in pos.values()]
     x_lim = (min(xs) - 2.4, max(xs) + 2.0)
     y_lim = (min(ys) - 1.8, max(ys) + 2.2)
-    fig, ax = plt.subplots(figsize=(min(1.25 * (x_lim[1] - x_lim[0]), 22), min(1.25 * (y_lim[1] - y_lim[0]), 22)),
-                           layout="constrained")
+    size = (min(1.25 * (x_lim[1] - x_lim[0]), 22), min(1.25 * (y_lim[1] - y_lim[0]), 22))
+    if pyplot:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=size, layout="constrained")
+    else:
+        fig = Figure(figsize=size, layout="constrained")
+    ax = fig.add_subplot()
     ax.set_xlim(*x_lim)
     ax.set_ylim(*y_lim)
     ax.axis("off")
@@ -139,7 +141,7 @@ def draw_figure(automaton: "Automaton"):
         boxes[name] = ax.text(x, y, mode_text(mode), ha="center", va="center", fontsize=8, zorder=3, gid="mode",
                               bbox={"boxstyle": "round,pad=0.5", "fc": "#dde9f5" if not mode.terminal else "#e3f0d8",
                                     "ec": "k", "lw": 2.2 if mode.terminal else 1.0})
-    fig.canvas.draw()  # the boxes' sizes, for the loops and the initial arrow
+    fig.draw_without_rendering()  # the boxes' sizes, for the loops and the initial arrow
     to_data = ax.transData.inverted()
     extent = {}
     for name, text in boxes.items():

@@ -169,3 +169,45 @@ def test_the_collision_search_figures_quoted_are_the_recorded_output():
     text = (ROOT / "docs" / "navigation.md").read_text()
     assert f"**not falsified in {n_safe} examples**" in text and n_safe >= 2000
     assert f"falsified after {n_paper}\nexamples" in text or f"falsified after {n_paper} examples" in text
+
+
+def test_the_start_up_table_is_the_benchmark_result():
+    """issue 15: docs/performance.md quotes results/startup.json (benchmarks/startup.py);
+    `hybrid --help` is under 0.3 s on the recorded run."""
+    import json
+
+    figures = json.loads((ROOT / "results" / "startup.json").read_text())
+    text = (ROOT / "docs" / "performance.md").read_text()
+    for name, values in figures.items():
+        assert f"| `{name}` | {values['seconds']:.3f} | {values['over_python']:.2f} |" in text
+    assert figures["hybrid --help"]["seconds"] < 0.3
+
+
+def test_the_tutorial_notebook_executes_and_is_the_page():
+    """issue 15: docs/tutorial.ipynb is the cells of docs/scripts/tutorial.py, executed; it runs
+    again afresh in an IPython kernel with the same printed results, and docs/tutorial.md (with
+    its figures) is what the committed notebook renders to."""
+    import importlib.util
+
+    import nbformat
+
+    spec = importlib.util.spec_from_file_location("tutorial", ROOT / "docs" / "scripts" / "tutorial.py")
+    tutorial = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tutorial)
+    committed = nbformat.read(tutorial.NOTEBOOK, as_version=4)
+    fresh = tutorial.execute(tutorial.build_notebook())
+    assert [c.source for c in committed.cells] == [c.source for c in fresh.cells]
+
+    def printed(nb):
+        return [o.text for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "stream"]
+
+    def images(nb):
+        return sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs
+                   if o.output_type == "display_data")
+
+    assert printed(fresh) == printed(committed) and all(printed(committed))
+    assert images(fresh) == images(committed) == 3  # the trajectory, the sweep, the mode graph
+    page, figures = tutorial.render(committed)
+    assert page == (ROOT / "docs" / "tutorial.md").read_text()
+    for name, data in figures.items():
+        assert (ROOT / "docs" / "figures" / name).read_bytes() == data

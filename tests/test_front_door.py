@@ -335,3 +335,27 @@ def test_the_command_line_loads_no_heavy_module_before_it_needs_one():
     code = "import hybrid, hybrid.simulate, hybrid.symbolic; print(callable(hybrid.simulate), callable(hybrid.symbolic))"
     # importing the submodules must not replace the package's functions of the same name
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "True True"
+
+
+def test_the_readme_shows_only_flags_that_exist():
+    """The README's command-line block: every --flag it shows is an option of its command,
+    and the new simulate flags and sweep are shown."""
+    import re
+    from pathlib import Path
+
+    from hybrid.cli import parser
+
+    (sub,) = [a for a in parser()._actions if a.dest == "command"]
+    text = (Path(__file__).parent.parent / "README.md").read_text()
+    block = text.split("## Command line", 1)[1].split("```text", 1)[1].split("```", 1)[0]
+    command, shown = None, {}
+    for line in block.splitlines():
+        if line.startswith("hybrid "):
+            command = line.split()[1]
+        if command:
+            shown.setdefault(command, set()).update(re.findall(r"(--[a-z][a-z0-9-]*)", line))
+    for command, flags in shown.items():
+        known = {s for a in sub.choices[command]._actions for s in a.option_strings}
+        assert flags <= known, (command, flags - known)
+    assert {"--x0", "--mode", "--t-eval", "--dense", "--jacobian", "--rtol", "--atol", "--max-jumps",
+            "--csv"} <= shown["simulate"] and "sweep" in shown
