@@ -310,10 +310,13 @@ def test_figures_are_made_without_warnings(tmp_path):
 
     matplotlib.use("Agg")
     from models import figures
+    from models.navigation import figures as navigation_figures
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         figures.make_all(tmp_path)
+        # Fig. 6 (two equal-aspect panels, a legend beside them) is where the layout warned.
+        navigation_figures.fig6_and_7(tmp_path)
     assert list(tmp_path.glob("*.png"))
     run = cli("simulate", "thermostat", "--plot", tmp_path / "t.png")
     assert "Warning" not in run.stderr

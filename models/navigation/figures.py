@@ -159,7 +159,7 @@ def collision_figure(out: Path) -> None:
     record = json.loads(COLLISION.read_text())
     scenario = Scenario.from_dict(record["scenario"])
     result = run(scenario)
-    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    fig, ax = plt.subplots(figsize=(9.5, 6.5))  # room for the legend beside the axes
     draw_run(ax, scenario, result, planned=False)
     t, clear = clearance(scenario, result.trajectory)
     where = result.trajectory.at(t[int(np.argmin(clear))])
@@ -174,23 +174,25 @@ def collision_figure(out: Path) -> None:
 def fig6_and_7(out: Path) -> dict:
     found = json.loads(FIG6.read_text())
     scenario = Scenario.from_dict(found["scenario"])
-    fig, axes = plt.subplots(1, 2, figsize=(13, 6.5))
+    fig, axes = plt.subplots(1, 2, figsize=(15, 7))
     results = {}
     for ax, safety in zip(axes, (False, True)):
         result = run(scenario, safety=safety)
         results[safety] = result
-        draw_run(ax, scenario, result, planned=False)
+        draw_run(ax, scenario, result, planned=False, legend=safety)  # one legend, beside the right panel
         ax.set_title(("with" if safety else "without") + " safety mode: " + ax.get_title(), fontsize=9)
         t, clear = clearance(scenario, result.trajectory)
         where = result.trajectory.at(t[int(np.argmin(clear))])
         ax.add_patch(plt.Circle((where["x"], where["y"]), scenario.params.R_R, fill=False, color="r", lw=1.5,
                                 zorder=6, label="robot at its closest approach"))
+        if safety:
+            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, borderaxespad=0.0)
         if not safety:
             window = (where["x"] - 2.5, where["x"] + 2.5, where["y"] - 2.5, where["y"] + 2.5)
     for ax in axes:
         ax.set_xlim(window[0], window[1])
         ax.set_ylim(window[2], window[3])
-    fig.suptitle(f"Fig. 6: seed {found['seed']}, without and with the safety mode (zoom on the closest approach; "
+    fig.suptitle(f"Fig. 6: seed {found['seed']}, without and with the safety mode\n(zoom on the closest approach; "
                  "grey: bodies, dotted: influence ellipses)")
     save_figure(fig, out / "nav_fig6_safety.png", dpi=100)
 
