@@ -370,8 +370,13 @@ class _Checker:
         grads, gradient_jumps = _evaluate(self.p.gradient, box)
         if self.poly_grad is not None:
             grads = [_intersect(g, _poly(pg, box)) for g, pg in zip(grads, self.poly_grad)]
-        hess, jumps = _evaluate(self.p.hessian, box) if self.p.hessian is not None else (None, True)
-        if not jumps and not gradient_jumps:
+        # The Hessian only tightens a gradient whose sign is open; where every sign is decided
+        # (or the gradient jumps) it is not evaluated, as in the search.
+        open_sign = any(g is None or not (g.a > 0 or g.b < 0) for g, x in zip(grads, box) if x.a != x.b)
+        if self.p.hessian is None or gradient_jumps or not open_sign:
+            return grads
+        hess, jumps = _evaluate(self.p.hessian, box)
+        if not jumps:
             at_centre, _ = _evaluate(self.p.gradient, centre)
             for i in range(n):
                 if at_centre[i] is None:
@@ -392,7 +397,7 @@ class _Checker:
         """An interval holding the margin on the box (None: undefined somewhere)."""
         (value,), jumps = _evaluate(self.p.margin, box)
         value = _intersect(value, _poly(self.poly, box))
-        if value is None or jumps:
+        if value is None or jumps or self.certified(value):  # the natural enclosure suffices
             return value
         centre = [iv.mpf(x.mid) for x in box]
         (at_centre,), _ = _evaluate(self.p.margin, centre)

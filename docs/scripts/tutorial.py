@@ -121,10 +121,20 @@ def build_notebook():
 
 def execute(nb, timeout: int = 600):
     """Run every cell in a fresh IPython kernel, in a scratch folder (ball.toml goes there)."""
+    import os
+
     from nbclient import NotebookClient
 
-    with tempfile.TemporaryDirectory() as folder:
-        NotebookClient(nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": folder}}).execute()
+    # The kernel inherits the environment: MPLBACKEND=Agg (set by CI) would keep the figures
+    # out of the notebook, which shows them inline.
+    backend = os.environ.pop("MPLBACKEND", None)
+    try:
+        with tempfile.TemporaryDirectory() as folder:
+            NotebookClient(nb, timeout=timeout, kernel_name="python3",
+                           resources={"metadata": {"path": folder}}).execute()
+    finally:
+        if backend is not None:
+            os.environ["MPLBACKEND"] = backend
     return nb
 
 

@@ -9,11 +9,15 @@
 
 >>> from verification import check_certificate
 >>> model = limit_cycle("scaled")
->>> report = prove_limit_cycle(model, delta=0.05)
->>> [f.outcome for f in report.findings]
+>>> report = prove_limit_cycle(model, delta=0.05)  # doctest: +SKIP
+>>> [f.outcome for f in report.findings]  # doctest: +SKIP
 ['proved', 'proved']
->>> check_certificate(model, report.certificate).ok
+>>> check_certificate(model, report.certificate).ok  # doctest: +SKIP
 True
+
+(Skipped as a doctest for the test run's time: tests/test_verification_navigation.py,
+``test_the_scaled_field_keeps_its_ellipse_in_the_delta_sense_and_the_printed_one_does_not``,
+runs exactly these lines and checks the same results.)
 """
 
 from __future__ import annotations
