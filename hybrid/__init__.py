@@ -20,9 +20,10 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # for type checkers and the API docs; at run time the names load on first use
     from .errors import ModelError, SimulationError
+    from .compose import compose
     from .expr import symbols
     from .graph import draw, to_dot
-    from .io import dump, dumps, fingerprint, load
+    from .io import dump, dump_composition, dumps, fingerprint, load
     from .model import Automaton, Event, Mode, Transition, from_dict
     from .simulate import TERMINATIONS, evaluate, simulate
     from .symbolic import SymbolicView, symbolic
@@ -30,13 +31,13 @@ if TYPE_CHECKING:  # for type checkers and the API docs; at run time the names l
 
 #: public name -> the submodule defining it
 _WHERE = {
-    "ModelError": "errors", "SimulationError": "errors", "symbols": "expr", "draw": "graph", "to_dot": "graph",
+    "ModelError": "errors", "SimulationError": "errors", "compose": "compose", "dump_composition": "io", "symbols": "expr", "draw": "graph", "to_dot": "graph",
     "dump": "io", "dumps": "io", "fingerprint": "io", "load": "io", "Automaton": "model", "Event": "model",
     "Mode": "model", "Transition": "model", "from_dict": "model", "TERMINATIONS": "simulate",
     "evaluate": "simulate", "simulate": "simulate", "SymbolicView": "symbolic", "symbolic": "symbolic",
     "EventRecord": "trajectory", "HybridTrajectory": "trajectory", "Jump": "trajectory",
 }
-__all__ = ["ModelError", "SimulationError", "symbols", "draw", "to_dot", "dump", "dumps", "fingerprint", "load",
+__all__ = ["ModelError", "SimulationError", "compose", "dump_composition", "symbols", "draw", "to_dot", "dump", "dumps", "fingerprint", "load",
            "Automaton", "Event", "Mode", "Transition", "from_dict", "TERMINATIONS", "evaluate", "simulate",
            "SymbolicView", "symbolic", "EventRecord", "HybridTrajectory", "Jump"]
 assert sorted(__all__) == sorted(_WHERE)
@@ -47,26 +48,18 @@ def _load(name: str):
     return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
 
 
+def _function_over_submodule(name: str) -> property:
+    """``hybrid.simulate``, ``hybrid.symbolic`` and ``hybrid.compose`` name both a submodule and
+    a function.  The import system stores a submodule on its package when it is first
+    imported; as a property of the package's class (which wins over that), the name is
+    always the function, and the submodule stays reachable through sys.modules."""
+    return property(lambda self: _load(name), lambda self, module: None)
+
+
 class _Package(types.ModuleType):
-    """``hybrid.simulate`` and ``hybrid.symbolic`` name both a submodule and a function; the
-    import system stores a submodule on its package when it is first imported, so these two
-    are properties (which win over the stored module): they are always the functions."""
-
-    @property
-    def simulate(self):
-        return _load("simulate")
-
-    @simulate.setter
-    def simulate(self, module) -> None:  # the submodule stays reachable through sys.modules
-        pass
-
-    @property
-    def symbolic(self):
-        return _load("symbolic")
-
-    @symbolic.setter
-    def symbolic(self, module) -> None:
-        pass
+    simulate = _function_over_submodule("simulate")
+    symbolic = _function_over_submodule("symbolic")
+    compose = _function_over_submodule("compose")
 
     def __getattr__(self, name: str):
         if name in _WHERE:

@@ -19,6 +19,8 @@ from .trajectory import Segment
 # span (and than max_step), would need a billion steps to finish; steps at the rounding
 # level of t (64 ulps) are crawling whatever the span.
 CRAWL_FRACTION, CRAWL_STEPS = 1e-9, 1000
+#: A flow this many ulps long (or shorter) to t_final is one Euler step, not a solver run.
+TINY_SPAN_ULPS = 8
 
 
 class Flows:
@@ -112,6 +114,16 @@ class Flows:
                 self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
         segment = Segment(j, self.mode, t, t, [t], [], discrete)
         self.rec.segments.append(segment)
+        span = self.tf - t
+        if 0.0 < span <= TINY_SPAN_ULPS * np.spacing(max(abs(t), abs(self.tf))):
+            # A jump landed a few ulps before t_final (0.5 + ... + 0.5 summed in floats): scipy's
+            # LSODA rejects so short an interval ("illegal input"), and no guard can be crossed
+            # in it beyond the event tolerance.  One explicit Euler step is exact to O(span^2).
+            y_end = y0 + span * d0 if nc else y0[:0]
+            x_end = np.concatenate([y_end, discrete])
+            segment.t_end = self.tf
+            self.rec.add(self.tf, j, self.mode, x_end)
+            return self.tf, x_end, disarmed, "t_final", None
         options = self.solver_options(rt, t)
         self.fold_counts()
         try:

@@ -50,19 +50,37 @@ def load(path: str | Path) -> Automaton:
     except (ValueError, RecursionError, MemoryError) as exc:
         # e.g. an integer of more than 4300 digits (Python's own limit on reading them)
         raise ModelError(f"{path}: cannot read: {limits.shown(str(exc), 120)}") from None
+    if isinstance(data, dict) and "components" in data:
+        from .compose import composition_from_dict
+
+        return composition_from_dict(data, where=str(path))
     return from_dict(data, where=str(path))
 
 
 def dumps(automaton: Automaton, kind: str = "toml") -> str:
     """The text of a model file (``kind`` "toml" or "json")."""
-    data = automaton.to_dict()
+    if kind not in ("toml", "json"):
+        raise ModelError(f"dumps: unknown format '{kind}' (toml or json)")
+    return _text(automaton.to_dict(), kind)
+
+
+def _text(data: dict, kind: str) -> str:
     if kind == "json":
         return json.dumps(data, indent=2) + "\n"
-    if kind != "toml":
-        raise ModelError(f"dumps: unknown format '{kind}' (toml or json)")
     import tomli_w
 
     return tomli_w.dumps(data, multiline_strings=False)
+
+
+def dump_composition(automata, path: str | Path, name: str | None = None) -> None:
+    """Write a composition as its components (``load`` gives back the composed automaton)."""
+    from .compose import composition_to_dict
+
+    path = Path(path)
+    text = _text(composition_to_dict(*automata, name=name), _format(path))
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
 
 
 def dump(automaton: Automaton, path: str | Path) -> None:

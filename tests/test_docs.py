@@ -41,6 +41,10 @@ def test_toml_examples_parse_and_whole_models_load(page):
         data = tomllib.loads(code)
         if {"name", "states", "modes"} <= set(data):
             hybrid.from_dict(data, where=f"{page.name} (toml block {number})")
+        elif "components" in data:  # a composition (docs/dsl.md, "Composition")
+            from hybrid.compose import composition_from_dict
+
+            composition_from_dict(data, where=f"{page.name} (toml block {number})")
 
 
 def test_documentation_site_builds_without_warnings(tmp_path):

@@ -1,0 +1,168 @@
+"""Issue 14, composition: hybrid.compose against the components simulated alone (closed
+forms where there are), synchronisation by shared labels, ownership clashes, lazy products,
+and model files."""
+
+import math
+import time
+
+import pytest
+
+import hybrid
+from hybrid import Automaton, Mode, Transition
+from models import thermostat
+
+
+def clock(period: float = 1.0, label: str = "tick", name: str = "clock", state: str = "c") -> Automaton:
+    return Automaton(name, [state], {}, [Mode("wait", {state: "1"})],
+                     [Transition("wait", "wait", f"{state} >= {period!r}", reset={state: "0"}, label=label)],
+                     {"mode": "wait", "state": {state: 0.0}})
+
+
+def test_interleaved_components_jump_as_they_do_alone():
+    """thermostat || clock: the thermostat's switch times are its closed-form ones (to 2e-7, the
+    solver's error at rtol 1e-10 that docs/models.md quotes, the clock's ticks restarting the
+    steps), and the clock ticks at 1, 2, 3, ... (closed form)."""
+    alone = hybrid.simulate(thermostat.build(), 30.0, rtol=1e-10, atol=1e-12)
+    both = hybrid.compose(thermostat.build(), clock())
+    assert [m.name for m in both.modes] == ["heating|wait", "idle|wait"]
+    traj = hybrid.simulate(both, 30.0, rtol=1e-10, atol=1e-12)
+    switches = [jp.t for jp in traj.jumps if jp.label != "tick"]
+    ticks = [jp.t for jp in traj.jumps if jp.label == "tick"]
+    exact = thermostat.switch_times(thermostat.build(), len(switches))
+    assert switches == pytest.approx(exact, abs=2e-7) and len(switches) == len(alone.jumps) == 7
+    assert ticks == pytest.approx([float(k) for k in range(1, 31)][:len(ticks)], abs=1e-9) and len(ticks) >= 29
+    assert traj.state("x")[-1] == pytest.approx(alone.state("x")[-1], abs=1e-6)  # both within the solver error
+
+
+def test_a_shared_label_fires_in_every_component_at_once():
+    """A waits for x >= 1, B for y >= 2 (x' = y' = 1), both on label 'go': the product jumps
+    once, at t = 2 (the conjunction), moving both and applying both resets."""
+    a = Automaton("A", ["x"], {}, [Mode("a0", {"x": "1"}), Mode("a1", {})],
+                  [Transition("a0", "a1", "x >= 1", reset={"x": "10"}, label="go")], {"mode": "a0", "state": {"x": 0.0}})
+    b = Automaton("B", ["y"], {}, [Mode("b0", {"y": "1"}), Mode("b1", {})],
+                  [Transition("b0", "b1", "y >= 2", reset={"y": "20"}, label="go")], {"mode": "b0", "state": {"y": 0.0}})
+    both = hybrid.compose(a, b)
+    assert len(both.transitions) == 1 and both.transitions[0].guard == "(x >= 1) and (y >= 2)"
+    traj = hybrid.simulate(both, 3.0)
+    (jump,) = traj.jumps
+    assert jump.t == pytest.approx(2.0, abs=1e-12) and jump.target == "a1|b1"
+    assert jump.post == {"x": 10.0, "y": 20.0}
+    # A component with no transition of the label out of its mode blocks it.
+    c = Automaton("C", ["z"], {}, [Mode("c0", {"z": "1"}), Mode("c1", {})],
+                  [Transition("c1", "c0", "z >= 0", label="go")], {"mode": "c0", "state": {"z": 0.0}})
+    blocked = hybrid.compose(a, b, c)
+    assert blocked.transitions == () and hybrid.simulate(blocked, 3.0).jumps == []
+
+
+def test_ownership_parameters_and_initial_values_clash_by_name():
+    flows_x = Automaton("P", ["x"], {"k": 1.0}, [Mode("m", {"x": "-k*x"})], [], {"mode": "m", "state": {"x": 1.0}})
+    also = Automaton("Q", ["x"], {"k": 1.0}, [Mode("n", {"x": "1"})], [], {"mode": "n", "state": {"x": 1.0}})
+    with pytest.raises(hybrid.ModelError, match="state 'x' is flowed by both 'P' and 'Q'"):
+        hybrid.compose(flows_x, also)
+    resets = Automaton("R", ["x"], {}, [Mode("n", {})], [Transition("n", "n", "x >= 5", reset={"x": "0"})],
+                       {"mode": "n", "state": {"x": 1.0}})
+    with pytest.raises(hybrid.ModelError, match="flowed by 'P' but reset by 'R'"):
+        hybrid.compose(flows_x, resets)
+    other_k = Automaton("S", ["y"], {"k": 2.0}, [Mode("s", {"y": "k"})], [], {"mode": "s", "state": {"y": 0.0}})
+    with pytest.raises(hybrid.ModelError, match="parameter 'k' is given by both 'P' and 'S'"):
+        hybrid.compose(flows_x, other_k)
+    reader = Automaton("T", ["x", "y"], {}, [Mode("t", {"y": "x"})], [], {"mode": "t", "state": {"x": 2.0, "y": 0.0}})
+    with pytest.raises(hybrid.ModelError, match="initial value of 'x' is given by both 'P' and 'T'"):
+        hybrid.compose(flows_x, reader)
+    # Reading another component's state is allowed: y' = x with x = e^-t gives y = 1 - e^-t.
+    reads = Automaton("T", ["x", "y"], {}, [Mode("t", {"y": "x"})], [], {"mode": "t", "state": {"x": 1.0, "y": 0.0}})
+    traj = hybrid.simulate(hybrid.compose(flows_x, reads), 1.0, rtol=1e-11, atol=1e-13)
+    assert traj.final_state["y"] == pytest.approx(1 - math.exp(-1.0), abs=1e-9)
+    with pytest.raises(hybrid.ModelError, match="component names must differ"):
+        hybrid.compose(flows_x, flows_x)
+
+
+def _cycle(k: int, label: str | None, guard: str = "True") -> Automaton:
+    """A 3-mode cycle m0 -> m1 -> m2 -> m0 with its own state s<k>."""
+    state = f"s{k}"
+    modes = [Mode(f"m{i}", {state: "1"}) for i in range(3)]
+    transitions = [Transition(f"m{i}", f"m{(i + 1) % 3}", guard.replace("S", state), reset={state: "0"}, label=label)
+                   for i in range(3)]
+    return Automaton(f"C{k}", [state], {}, modes, transitions, {"mode": "m0", "state": {state: 0.0}})
+
+
+def test_the_product_builds_only_reachable_modes():
+    """10 components of 3 modes: 59,049 mode tuples.  In lockstep (all on label 'step') 3 are
+    reachable and built; independent, the product passes hybrid.limits.MAX_MODES and is
+    refused at that count, without enumerating the rest."""
+    from hybrid import limits
+
+    start = time.perf_counter()
+    lockstep = hybrid.compose(*[_cycle(k, "step", "S >= 1" if k == 0 else "True") for k in range(10)])
+    assert len(lockstep.modes) == 3 and len(lockstep.transitions) == 3
+    assert time.perf_counter() - start < 30  # a bound against enumerating 59,049 tuples, not a timing
+    traj = hybrid.simulate(lockstep, 3.5)
+    assert [round(jp.t, 9) for jp in traj.jumps] == [1.0, 2.0, 3.0]
+    assert traj.final_mode == "|".join(["m0"] * 10)
+    with pytest.raises(hybrid.ModelError, match=f"more than {limits.MAX_MODES} modes"):
+        hybrid.compose(*[_cycle(k, None, "S >= 1") for k in range(10)])
+
+
+def test_terminal_priorities_and_families_keep_their_meaning():
+    stop = Automaton("stop", ["c"], {}, [Mode("run", {"c": "1"}), Mode("done", {}, terminal=True)],
+                     [Transition("run", "done", "c >= 1.5", label="halt")], {"mode": "run", "state": {"c": 0.0}})
+    traj = hybrid.simulate(hybrid.compose(thermostat.build(), stop), 100.0)
+    assert traj.termination == "terminal" and traj.t_final == pytest.approx(1.5, abs=1e-9)
+    prio = Automaton("prio", ["p"], {}, [Mode("a", {"p": "1"}), Mode("hi", {}), Mode("lo", {})],
+                     [Transition("a", "lo", "p >= 1", priority=0), Transition("a", "hi", "p >= 1", priority=5)],
+                     {"mode": "a", "state": {"p": 0.0}})
+    traj = hybrid.simulate(hybrid.compose(prio, clock(10.0)), 2.0)
+    assert traj.jumps[0].target == "hi|wait"
+    family = Automaton("fam", ["q"], {"h": [1.0, 2.0, 3.0]}, [Mode("m", {"q": "1"})],
+                       [Transition("m", "m", "q >= h[j] and i < j + 1", reset={"i": "j + 1"}, foreach={"j": "h"})],
+                       {"mode": "m", "state": {"q": 0.0, "i": 0}}, discrete=["i"])
+    traj = hybrid.simulate(hybrid.compose(family, clock(10.0)), 3.5)
+    assert [round(jp.t, 9) for jp in traj.jumps] == [1.0, 2.0, 3.0] and traj.final_state["i"] == 3
+
+
+def test_the_product_is_an_ordinary_automaton_and_compositions_are_model_files(tmp_path):
+    """The product dumps and loads back equal; a model file holding components loads as their
+    composition; verification and the mode graph take it like any other automaton."""
+    from verification import check_structure
+
+    parts = (thermostat.build(), clock())
+    both = hybrid.compose(*parts, name="heated_clock")
+    hybrid.dump(both, tmp_path / "flat.toml")
+    assert hybrid.load(tmp_path / "flat.toml") == both
+    for suffix in ("toml", "json"):
+        hybrid.dump_composition(parts, tmp_path / f"parts.{suffix}", name="heated_clock")
+        assert hybrid.load(tmp_path / f"parts.{suffix}") == both
+    # Independent components' transitions can be enabled at once: the structural check says so
+    # (the simulator's ties= option decides such a tie; "error" by default).
+    report = check_structure(both)
+    assert {f.check for f in report.findings if f.outcome == "falsified"} == {"overlap"}
+    assert all("'tick'" in f.subject for f in report.findings if f.outcome == "falsified")
+    assert both.graph().number_of_nodes() == 2 and "heating|wait" in hybrid.to_dot(both)
+    (tmp_path / "bad.toml").write_text('name = "x"\ncomponents = []\n')
+    with pytest.raises(hybrid.ModelError, match="bad.toml: components must be a non-empty list"):
+        hybrid.load(tmp_path / "bad.toml")
+    cli = __import__("subprocess").run(["hybrid", "simulate", str(tmp_path / "parts.toml"), "--t-final", "3"],
+                                       capture_output=True, text=True)
+    assert cli.returncode == 0 and "final mode   heating|wait" in cli.stdout
+
+
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "Radau", "BDF", "DOP853"])
+def test_a_jump_landing_ulps_before_t_final_ends_the_run_cleanly(method):
+    """Found composing the docs' sampled loop: ten samples of 0.5 summed in floats put the last
+    jump at 4.999999999999999, and scipy's LSODA refused the 1-ulp flow left to t_final = 5
+    ("illegal input"), so the run ended in a SimulationError.  The last flow is one Euler step."""
+    plant = Automaton("plant", ["x"], {"a": 1.0}, [Mode("run", {"x": "-a*x + u"})], [],
+                      {"mode": "run", "state": {"x": 1.0, "u": 0}}, discrete=["u"])
+    controller = Automaton("controller", ["c", "x"], {}, [Mode("wait", {"c": "1"})],
+                           [Transition("wait", "wait", "c >= 0.5", reset={"c": "0", "u": "1 if x < 0.5 else 0"},
+                                       label="sample")],
+                           {"mode": "wait", "state": {"c": 0.0, "x": 1.0, "u": 0}}, discrete=["u"])
+    traj = hybrid.simulate(hybrid.compose(plant, controller), 5.0, method=method, rtol=1e-10, atol=1e-12)
+    assert traj.termination == "t_final" and traj.t_final == 5.0 and len(traj.jumps) == 10
+    # Closed form: on each 0.5 s hold x -> u + (x - u) e^-0.5, u set at the sample to (x < 0.5).
+    x, u = 1.0, 0
+    for _ in range(10):
+        x = u + (x - u) * math.exp(-0.5)
+        u = 1 if x < 0.5 else 0
+    assert traj.final_state["x"] == pytest.approx(x, abs=1e-8) and traj.final_state["u"] == u
+    assert traj.final_state["c"] < 1e-12
