@@ -119,7 +119,8 @@ def compose(*automata: Automaton, name: str | None = None) -> Automaton:
         raise ModelError(f"compose: component names must differ (got {', '.join(names)})")
     _ownership(automata)
     params = _union("parameter", [(a.name, a.params) for a in automata])
-    initial_state = _union("initial value of", [(a.name, a.initial["state"]) for a in automata])
+    # as written in files: a state's initial range ([low, high]) stays a range in the product
+    initial_state = _union("initial value of", [(a.name, a.to_dict()["initial"]["state"]) for a in automata])
     states = list(dict.fromkeys(s for a in automata for s in a.states))
     discrete = list(dict.fromkeys(s for a in automata for s in a.discrete))
 

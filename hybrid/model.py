@@ -277,16 +277,22 @@ class Automaton:
             raise ModelError("initial: expected {'mode': name, 'state': {...}}")
         if not isinstance(initial["mode"], str):
             raise ModelError(f"initial.mode: expected a mode name, got {limits.shown(repr(initial['mode']))}")
-        unknown = set(initial) - {"mode", "state"}
+        unknown = set(initial) - {"mode", "state", "set"}
         if unknown:
             raise ModelError(f"initial: unknown key(s) {sorted(unknown)} (expected 'mode' and 'state')")
         state = initial.get("state") or {}
         if not isinstance(state, Mapping):
             raise ModelError("initial.state: expected a mapping of state -> value")
-        values = {}
+        earlier = initial.get("set") or {}  # the boxes of an automaton this one was copied from
+        values, boxes = {}, {}
         for key, value in state.items():
             if key not in self.states and key not in self.discrete:
                 raise ModelError(f"initial.state: unknown state '{key}' (states: {', '.join(self.all_states)})")
+            if isinstance(value, (list, tuple)):
+                low, high = self._initial_box(key, value)
+                boxes[key] = (low, high)
+                values[key] = low + (high - low) / 2
+                continue
             if value is None or isinstance(value, (bool, str)):
                 raise ModelError(f"initial.state '{key}': expected a number, got {value!r}")
             try:
@@ -298,10 +304,38 @@ class Automaton:
             if key in self.discrete and number != int(number):
                 raise ModelError(f"initial.state '{key}': discrete state needs an integer, got {number}")
             values[key] = int(number) if key in self.discrete else number
+            box = earlier.get(key)
+            if box is not None and box[0] + (box[1] - box[0]) / 2 == number:
+                boxes[key] = tuple(box)  # still the centre of its box: the set is kept
         missing = [s for s in self.all_states if s not in values]
         if missing:
             raise ModelError(f"initial.state: no value for {', '.join(missing)}")
-        return FrozenMap({"mode": initial["mode"], "state": FrozenMap({s: values[s] for s in self.all_states})})
+        out = {"mode": initial["mode"], "state": FrozenMap({s: values[s] for s in self.all_states})}
+        if boxes:
+            out["set"] = FrozenMap({s: boxes[s] for s in self.all_states if s in boxes})
+        return FrozenMap(out)
+
+    def _initial_box(self, key: str, value) -> tuple[float, float]:
+        """An initial range [low, high] of a continuous state (the initial *set* is the box)."""
+        if key in self.discrete:
+            raise ModelError(f"initial.state '{key}': a discrete state starts at one integer, not a range")
+        if len(value) != 2 or any(v is None or isinstance(v, (bool, str, list, tuple, Mapping)) for v in value):
+            raise ModelError(f"initial.state '{key}': a range is [low, high], got {limits.shown(repr(value))}")
+        try:
+            low, high = float(value[0]), float(value[1])
+        except (TypeError, ValueError):
+            raise ModelError(f"initial.state '{key}': a range is [low, high] of numbers, got "
+                             f"{limits.shown(repr(value))}") from None
+        if not (math.isfinite(low) and math.isfinite(high)) or low > high:
+            raise ModelError(f"initial.state '{key}': the range [{low}, {high}] must be finite with low <= high")
+        return low, high
+
+    @property
+    def initial_set(self) -> dict[str, tuple[float, float]]:
+        """The initial set as a box, state -> (low, high): a state given as a range in
+        ``initial.state``; every other state is the point (value, value)."""
+        boxes = self.initial.get("set") or {}
+        return {s: tuple(boxes[s]) if s in boxes else (v, v) for s, v in self.initial["state"].items()}
 
     def _check_names(self) -> None:
         seen: dict[str, str] = {}
@@ -413,7 +447,9 @@ class Automaton:
         if self.discrete:
             out["discrete"] = list(self.discrete)
         out["params"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.params.items()}
-        out["initial"] = {"mode": self.initial["mode"], "state": dict(self.initial["state"])}
+        boxes = self.initial.get("set") or {}
+        out["initial"] = {"mode": self.initial["mode"],
+                          "state": {s: (list(boxes[s]) if s in boxes else v) for s, v in self.initial["state"].items()}}
         out["modes"] = [m.to_dict() for m in self.modes]
         out["transitions"] = [t.to_dict() for t in self.transitions]
         if self.events:

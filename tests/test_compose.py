@@ -143,7 +143,7 @@ def test_the_product_is_an_ordinary_automaton_and_compositions_are_model_files(t
         hybrid.load(tmp_path / "bad.toml")
     cli = __import__("subprocess").run(["hybrid", "simulate", str(tmp_path / "parts.toml"), "--t-final", "3"],
                                        capture_output=True, text=True)
-    assert cli.returncode == 0 and "final mode   heating|wait" in cli.stdout
+    assert cli.returncode == 0 and "final mode   idle|wait" in cli.stdout  # switched off at 2.23 s
 
 
 @pytest.mark.parametrize("method", ["LSODA", "RK45", "Radau", "BDF", "DOP853"])
@@ -166,3 +166,62 @@ def test_a_jump_landing_ulps_before_t_final_ends_the_run_cleanly(method):
         u = 1 if x < 0.5 else 0
     assert traj.final_state["x"] == pytest.approx(x, abs=1e-8) and traj.final_state["u"] == u
     assert traj.final_state["c"] < 1e-12
+
+
+# ------------------------------------------------------------------ initial sets (issue 14, nondeterminism)
+
+BALL_SET = """
+name = "ball_set"
+states = ["x", "v"]
+params = { g = 9.81, e = 0.8 }
+initial = { mode = "flight", state = { x = [0.9, 1.1], v = 0 } }
+modes = [{ name = "flight", flow = { x = "v", v = "-g" }, invariant = "x >= 0" }]
+transitions = [{ source = "flight", target = "flight", guard = "x <= 0 and v < 0", reset = { v = "-e*v" }, label = "bounce" }]
+"""
+
+
+def test_an_initial_set_is_a_box_simulated_from_its_centre_and_written_back(tmp_path):
+    (tmp_path / "ball.toml").write_text(BALL_SET)
+    ball = hybrid.load(tmp_path / "ball.toml")
+    assert ball.initial_set == {"x": (0.9, 1.1), "v": (0.0, 0.0)} and ball.initial["state"]["x"] == 1.0
+    traj = hybrid.simulate(ball, 1.0, rtol=1e-10, atol=1e-12)
+    assert traj.jumps[0].t == pytest.approx(math.sqrt(2 * 1.0 / 9.81), rel=1e-9)  # from the centre, x = 1
+    assert hybrid.simulate(ball, 1.0, x0={"x": 1.1}).x[0][0] == 1.1  # a point of the set, by x0
+    for suffix in ("toml", "json"):
+        hybrid.dump(ball, tmp_path / f"again.{suffix}")
+        assert hybrid.load(tmp_path / f"again.{suffix}") == ball
+    assert "x = [\n    0.9,\n    1.1,\n]" in hybrid.dumps(ball)
+    assert ball.with_params(g=1.0).initial_set["x"] == (0.9, 1.1)       # still the same set
+    assert ball.with_initial(x=2.0).initial_set["x"] == (2.0, 2.0)      # a point given instead
+    both = hybrid.compose(ball, clock())
+    assert both.initial_set["x"] == (0.9, 1.1)
+
+
+@pytest.mark.parametrize("value, message", [("[1.0]", "a range is \\[low, high\\]"),
+                                            ("[2.0, 1.0]", "the range \\[2.0, 1.0\\] must be finite with low <= high"),
+                                            ('["a", 1]', "a range is \\[low, high\\]")])
+def test_bad_initial_ranges_are_named(tmp_path, value, message):
+    (tmp_path / "bad.toml").write_text(BALL_SET.replace("x = [0.9, 1.1]", f"x = {value}"))
+    with pytest.raises(hybrid.ModelError, match=f"bad.toml: initial.state 'x': {message}"):
+        hybrid.load(tmp_path / "bad.toml")
+    with pytest.raises(hybrid.ModelError, match="a discrete state starts at one integer"):
+        Automaton("k", ["x"], {}, [Mode("m", {"x": "1"})], [], {"mode": "m", "state": {"x": 0.0, "n": [0, 2]}},
+                  discrete=["n"])
+
+
+def test_falsification_draws_from_the_initial_set():
+    """'The first impact comes before 0.46 s' fails from x >= g 0.46^2 / 2 = 1.0379 (closed
+    form); the search over the initial set finds it and shrinks towards that boundary."""
+    from verification import falsify
+    from verification.strategies import initial_states
+
+    ball = hybrid.from_dict(__import__("tomllib").loads(BALL_SET))
+
+    def early(state):
+        traj = hybrid.simulate(ball, 1.0, x0=state, rtol=1e-10, atol=1e-12)
+        return traj.jumps[0].t < 0.46
+
+    result = falsify(early, initial_states(ball), max_examples=100)
+    assert result.falsified
+    x = result.counterexample["x"]
+    assert 9.81 * 0.46 ** 2 / 2 <= x <= 1.1 and result.counterexample["v"] == 0.0

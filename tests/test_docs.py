@@ -215,3 +215,18 @@ def test_the_tutorial_notebook_executes_and_is_the_page():
     assert page == (ROOT / "docs" / "tutorial.md").read_text()
     for name, data in figures.items():
         assert (ROOT / "docs" / "figures" / name).read_bytes() == data
+
+
+def test_the_composition_figures_are_the_benchmark_results():
+    """issue 14: docs/performance.md, "Composition", quotes results/compose.json
+    (benchmarks/compose.py); composed within 5 % of flat on the recorded run."""
+    import json
+
+    figures = json.loads((ROOT / "results" / "compose.json").read_text())
+    text = (ROOT / "docs" / "performance.md").read_text()
+    sim, build = figures["simulation"], figures["building"]
+    assert (f"takes {sim['composed_seconds']:.3f} s composed\nand {sim['flat_seconds']:.3f} s written flat by hand, "
+            f"a ratio of {sim['ratio']:.3f}") in text
+    for key in ("lockstep_10x3", "independent_2x3", "independent_4x3", "independent_6x3"):
+        assert f"| {build[key]['modes']} | {build[key]['seconds']:.3f} |" in text
+    assert abs(sim["ratio"] - 1.0) <= 0.05 and build["lockstep_10x3"]["modes"] == 3

@@ -44,6 +44,21 @@ def states(automaton: hybrid.Automaton, region: Region) -> st.SearchStrategy[dic
     return st.fixed_dictionaries(parts)
 
 
+def initial_states(automaton: hybrid.Automaton) -> st.SearchStrategy[dict[str, float]]:
+    """Full states drawn from the automaton's initial set (``Automaton.initial_set``: the
+    states given a range ``[low, high]`` in ``initial.state``; the others at their value),
+    for falsification over the initial set.
+
+    >>> import hybrid
+    >>> from hypothesis import find
+    >>> m = hybrid.Automaton("d", ["x"], {}, [hybrid.Mode("m", {"x": "-x"})], [],
+    ...                      {"mode": "m", "state": {"x": [0.9, 1.1]}})
+    >>> find(initial_states(m), lambda s: s["x"] > 1.05)["x"] > 1.05
+    True
+    """
+    return states(automaton, {k: box for k, box in automaton.initial_set.items() if box[0] < box[1]})
+
+
 def params(automaton: hybrid.Automaton, ranges: Region) -> st.SearchStrategy[dict[str, float]]:
     """Scalar parameter values (name -> value) drawn from ``ranges``; the others keep theirs."""
     _check(automaton.params, ranges, "params")
