@@ -270,6 +270,33 @@ class Automaton:
         # that differ only in parameter values (with_params, a campaign's scenarios) share it.
         from .compile import analysis_of
         self._cache["analysis"] = analysis_of(self)
+        self._check_table_grids()
+
+    def _texts(self):
+        for m in self.modes:
+            yield from (str(v) for v in m.flow.values())
+            if m.invariant is not None:
+                yield m.invariant
+            yield from (str(v) for v in m.outputs.values())
+        for tr in self.transitions:
+            yield tr.guard
+            yield from (str(v) for v in tr.reset.values())
+
+    def _check_table_grids(self) -> None:
+        """The grids of interp/interp2 tables increase strictly (CasADi's interpolant would
+        answer silently wrong values otherwise)."""
+        import re
+
+        calls = re.compile(r"\binterp(2?)\s*\(\s*([A-Za-z_]\w*)\s*,\s*([A-Za-z_]\w*)")
+        for text in self._texts():
+            if "interp" not in text:
+                continue
+            for two, first, second in calls.findall(text):
+                for grid in ([first, second] if two else [first]):
+                    values = self.params.get(grid)
+                    if isinstance(values, tuple) and any(b <= a for a, b in zip(values, values[1:])):
+                        raise ModelError(f"parameter '{grid}': the grid of a lookup table must increase strictly, "
+                                         f"got {limits.shown(repr(list(values)))}")
 
     # ----------------------------------------------------------- validation
     def _check_initial(self, initial: Mapping[str, Any]) -> FrozenMap:

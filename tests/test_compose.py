@@ -225,3 +225,60 @@ def test_falsification_draws_from_the_initial_set():
     assert result.falsified
     x = result.counterexample["x"]
     assert 9.81 * 0.46 ** 2 / 2 <= x <= 1.1 and result.counterexample["v"] == 0.0
+
+
+# ------------------------------------------------------------------ lookup tables (issue 14, data in expressions)
+
+
+def test_a_1d_table_integrates_to_its_closed_form_with_exact_derivatives():
+    """x' = interp(ts, vs, t), a triangle 0 -> 1 -> 0 on [0, 2]: x(1) = 1/2, x(2) = 1 (areas),
+    with Radau's exact Jacobian; a guard on a table fires where the table says."""
+    model = Automaton("tab", ["x"], {"ts": [0.0, 1.0, 2.0], "vs": [0.0, 1.0, 0.0]},
+                      [Mode("m", {"x": "interp(ts, vs, t)"}), Mode("done", {})],
+                      [Transition("m", "done", "t > 1 and interp(ts, vs, t) <= 0.25", label="low")],
+                      {"mode": "m", "state": {"x": 0.0}})
+    for method in ("LSODA", "Radau"):
+        traj = hybrid.simulate(model, 2.0, method=method, rtol=1e-10, atol=1e-12, t_eval=[1.0])
+        assert traj.at(1.0)["x"] == pytest.approx(0.5, abs=1e-9)
+        assert traj.jumps[0].t == pytest.approx(1.75, abs=1e-9)  # 2 - t = 0.25
+        assert traj.jumps[0].pre["x"] == pytest.approx(1.0 - 0.25 ** 2 / 2, abs=1e-9)
+    assert hybrid.simulate(model, 2.0, method="Radau").stats["exact_jacobians"] > 0
+    # The table is data: with_params changes it without a new model text.
+    steeper = model.with_params(vs=[0.0, 2.0, 0.0])
+    assert hybrid.simulate(steeper, 1.0, rtol=1e-10, atol=1e-12).final_state["x"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_a_2d_table_is_bilinear_with_x_varying_fastest(tmp_path):
+    text = """
+name = "map2"
+states = ["z"]
+params = { xs = [0.0, 1.0], ys = [0.0, 10.0, 20.0], zs = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0] }
+initial = { mode = "m", state = { z = 0.0 } }
+modes = [{ name = "m", flow = { z = "interp2(xs, ys, zs, 0.5, 15.0)" } }]
+"""
+    (tmp_path / "map.toml").write_text(text)
+    model = hybrid.load(tmp_path / "map.toml")
+    # (0.5, 15): the mean of the four corners 3, 4, 5, 6 = 4.5
+    assert hybrid.simulate(model, 2.0).final_state["z"] == pytest.approx(9.0, abs=1e-9)
+    assert hybrid.load(tmp_path / "map.toml") == model
+
+
+@pytest.mark.parametrize("flow, params, message", [
+    ("interp(ts, vs, t)", {"ts": [0.0, 2.0, 1.0], "vs": [0.0, 1.0, 0.0]}, "grid of a lookup table must increase"),
+    ("interp(ts, vs, t)", {"ts": [0.0, 1.0, 2.0], "vs": [0.0, 1.0]}, "needs 3 values for its 3 grid, got 2"),
+    ("interp(ts, 3, t)", {"ts": [0.0, 1.0, 2.0]}, "the grids and values of 'interp' are parameter arrays"),
+    ("interp(ts, vs)", {"ts": [0.0, 1.0], "vs": [0.0, 1.0]}, "'interp' takes 3 arguments"),
+    ("interp2(ts, ts, vs, t, t)", {"ts": [0.0, 1.0], "vs": [0.0, 1.0, 2.0]}, "needs 4 values for its 2 x 2 grid"),
+])
+def test_bad_tables_are_named(flow, params, message):
+    with pytest.raises(hybrid.ModelError, match=message):
+        Automaton("tab", ["x"], params, [Mode("m", {"x": flow})], [], {"mode": "m", "state": {"x": 0.0}})
+
+
+def test_a_proof_through_a_table_is_skipped_not_claimed():
+    from verification import prove_lyapunov
+
+    model = Automaton("tab", ["x"], {"ts": [0.0, 1.0], "vs": [-1.0, -2.0]}, [Mode("m", {"x": "interp(ts, vs, x)"})],
+                      [], {"mode": "m", "state": {"x": 0.0}})
+    (finding,) = prove_lyapunov(model, "x", {"x": (0.0, 1.0)}).findings
+    assert finding.outcome == "skipped" and "no interval enclosure" in finding.detail

@@ -30,7 +30,7 @@ def value(text, x=0.7, y=-0.3, h=(1.0, 2.0, 3.0)):
     ("x**2 - 2*x*y + 1/x", 0.49 + 0.42 + 1 / 0.7), ("-x + +y", -1.0), ("pi", math.pi),
     ("x if y < 0 else 2*x", 0.7), ("x if y > 0 else 2*x", 1.4), ("h[0] + h[2]", 4.0), ("h[1 + 1]", 3.0),
     ("min(h)", 1.0), ("max(h, x)", 3.0), ("min(h, y)", -0.3), ("sum(h)", 6.0), ("argmin(h)", 0.0),
-    ("argmax(h)", 2.0),
+    ("argmax(h)", 2.0), ("interp(h, h, x + 1.5)", 2.2), ("interp(h, h, 2*h[0] + 0.5)", 2.5),
 ])
 def test_numbers_and_functions_match_python(text, expected):
     assert value(text) == pytest.approx(expected, rel=1e-14, abs=1e-15)
@@ -38,8 +38,10 @@ def test_numbers_and_functions_match_python(text, expected):
 
 def test_every_whitelisted_function_is_tested():
     covered = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "log",
-               "sqrt", "abs", "sign", "floor", "ceil", "min", "max", "hypot", "sum", "argmin", "argmax"}
-    assert covered == set(FUNCTIONS)
+               "sqrt", "abs", "sign", "floor", "ceil", "min", "max", "hypot", "sum", "argmin", "argmax",
+               "interp"}
+    # interp2 (a 2-D table needs a grid of grids): tests/test_compose.py, test_a_2d_table_...
+    assert covered | {"interp2"} == set(FUNCTIONS)
 
 
 @pytest.mark.parametrize("text, piece, column", [
