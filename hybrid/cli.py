@@ -63,7 +63,7 @@ printed fields:
 
 def _resolve(model: str) -> hybrid.Automaton:
     path = Path(model)
-    if path.suffix.lower() in (".toml", ".json") or path.exists():
+    if path.suffix.lower() in (".toml", ".json", ".xml") or path.exists():
         return hybrid.load(path)
     from models import load_builtin
 

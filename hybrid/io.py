@@ -19,8 +19,8 @@ from .model import Automaton, from_dict
 
 def _format(path: Path) -> str:
     suffix = path.suffix.lower()
-    if suffix not in (".toml", ".json"):
-        raise ModelError(f"{path}: model files are .toml or .json, not '{suffix or 'no extension'}'")
+    if suffix not in (".toml", ".json", ".xml"):
+        raise ModelError(f"{path}: model files are .toml, .json or SpaceEx .xml, not '{suffix or 'no extension'}'")
     return suffix[1:]
 
 
@@ -32,6 +32,10 @@ def load(path: str | Path) -> Automaton:
     """
     path = Path(path)
     kind = _format(path)
+    if kind == "xml":
+        from .spaceex import read
+
+        return read(path).automaton
     text = limits.read_text(path)
     try:
         if kind == "toml":
@@ -86,6 +90,11 @@ def dump_composition(automata, path: str | Path, name: str | None = None) -> Non
 def dump(automaton: Automaton, path: str | Path) -> None:
     """Write an automaton to ``.toml`` or ``.json`` (``load`` gives it back equal)."""
     path = Path(path)
+    if _format(path) == "xml":
+        from .spaceex import write
+
+        write(automaton, path)
+        return
     text = dumps(automaton, _format(path))
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")

@@ -1,0 +1,380 @@
+"""SpaceEx model files (the XML of Cotton, Frehse and Lebeltel, "The SpaceEx Modeling
+Language", and its ``.cfg``), read into an :class:`~hybrid.model.Automaton` and written
+from one.
+
+Reading: base components (``param`` of type real, int or label; ``location`` with
+``invariant`` and ``flow``; ``transition`` with ``label``, ``guard``, ``assignment``) and
+network components (``bind`` of a component ``as`` an instance, ``map`` of its parameters to
+the network's names or to numbers), composed with :func:`hybrid.compose` (shared labels
+synchronise).  Variables of dynamics ``any`` are states, those of dynamics ``const`` are
+parameters (their value bound by a ``map`` or given in the ``.cfg``).  The ``.cfg`` next to
+the file (same stem) gives ``system`` (the component to load), ``initially`` (a conjunction
+of ``x == c``, ``x >= c``, ``x <= c`` and ``loc(instance) == name``: equalities are points,
+bounds are initial ranges) and ``forbidden`` (kept as text, see :func:`read`).
+
+What ``hybrid`` cannot mean the same way is refused with a ``ModelError`` naming it: a state
+a location leaves unconstrained (SpaceEx lets it vary arbitrarily; ``hybrid`` would hold it
+constant), inequalities in a flow, non-deterministic assignments.  Writing refuses what
+SpaceEx cannot express: priorities, outputs, transition families, ``if``-``else``, ``min``,
+``max``, ``abs`` and the other functions outside its grammar, terminal modes.
+
+The XML is data: no DTD or entity is accepted, nothing is evaluated.
+
+>>> import hybrid, tempfile, pathlib
+>>> folder = pathlib.Path(tempfile.mkdtemp())
+>>> ball = hybrid.Automaton("ball", ["x", "v"], {"g": 9.81, "e": 0.8},
+...     [hybrid.Mode("flight", {"x": "v", "v": "-g"}, invariant="x >= 0")],
+...     [hybrid.Transition("flight", "flight", "x <= 0 and v < 0", reset={"v": "-e*v"}, label="bounce")],
+...     {"mode": "flight", "state": {"x": 1.0, "v": 0.0}})
+>>> write(ball, folder / "ball.xml")
+>>> hybrid.load(folder / "ball.xml") == ball
+True
+"""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import limits
+from .compose import compose
+from .errors import ModelError
+from .model import Automaton, Mode, Transition
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z_0-9.]*")
+
+
+@dataclass(frozen=True)
+class SpaceExModel:
+    """A SpaceEx file read: the automaton, and the ``.cfg``'s ``forbidden`` set (text in
+    hybrid's grammar, or None) for the user's own checks."""
+
+    automaton: Automaton
+    forbidden: str | None = None
+
+
+# ------------------------------------------------------------------ expressions
+
+
+def _to_hybrid(text: str, where: str) -> str:
+    """SpaceEx expression text -> hybrid's grammar (& and |, ^, ==)."""
+    text = " ".join(text.split())
+    if ":=" in text or "'" in text:
+        raise ModelError(f"{where}: unexpected primed variable or assignment in '{limits.shown(text)}'")
+    text = text.replace("&", " and ").replace("|", " or ").replace("^", "**")
+    text = re.sub(r"(?<![<>=!])=(?!=)", "==", text)  # a lone '=' is an equality
+    return " ".join(text.split())
+
+
+def _conjuncts(text: str) -> list[str]:
+    return [part.strip() for part in re.split(r"&", " ".join(text.split())) if part.strip()]
+
+
+def _rename(text: str, names: dict[str, str]) -> str:
+    return _IDENT.sub(lambda m: names.get(m.group(0), m.group(0)), text)
+
+
+# ------------------------------------------------------------------ reading
+
+
+def _parse_xml(path: Path):
+    text = limits.read_text(path)
+    if "<!DOCTYPE" in text or "<!ENTITY" in text:
+        raise ModelError(f"{path}: a DTD or an entity declaration is not accepted in a model file")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ModelError(f"{path}: not valid XML: {exc}") from None
+    return root
+
+
+def _tag(element) -> str:
+    return element.tag.rsplit("}", 1)[-1]
+
+
+@dataclass
+class _Base:
+    name: str
+    states: list[str]
+    constants: list[str]
+    labels: list[str]
+    modes: list[Mode]
+    transitions: list[Transition]
+    first: str
+    note: str = ""
+
+
+def _base(element, where: str) -> _Base:
+    states, constants, labels = [], [], []
+    for p in element:
+        if _tag(p) != "param":
+            continue
+        name, kind = p.get("name"), p.get("type", "real")
+        if kind == "label":
+            labels.append(name)
+        elif p.get("dynamics", "any") == "const":
+            constants.append(name)
+        else:
+            states.append(name)
+    ids: dict[str, str] = {}
+    modes = []
+    for loc in (c for c in element if _tag(c) == "location"):
+        name = loc.get("name") or f"loc{loc.get('id')}"
+        ids[loc.get("id")] = name
+        at = f"{where}, location '{name}'"
+        flow: dict[str, str] = {}
+        invariant = None
+        for child in loc:
+            if _tag(child) == "flow" and child.text and child.text.strip():
+                for part in _conjuncts(child.text):
+                    match = re.fullmatch(r"([A-Za-z_][A-Za-z_0-9.]*)\s*'\s*==\s*(.+)", part)
+                    if not match:
+                        raise ModelError(f"{at}, flow: '{limits.shown(part)}' is not x' == expression "
+                                         "(inequalities in a flow are not simulable)")
+                    flow[match.group(1)] = _to_hybrid(match.group(2), f"{at}, flow")
+            elif _tag(child) == "invariant" and child.text and child.text.strip():
+                invariant = _to_hybrid(child.text, f"{at}, invariant")
+        loose = [s for s in states if s not in flow]
+        if loose:
+            raise ModelError(f"{at}: the flow leaves {', '.join(loose)} unconstrained (SpaceEx lets it vary "
+                             f"arbitrarily; write {loose[0]}' == 0 for a constant)")
+        # hybrid's modes leave a constant state out of the flow (SpaceEx must say x' == 0)
+        modes.append(Mode(name, {k: v for k, v in flow.items() if v != "0"}, invariant))
+    if not modes:
+        raise ModelError(f"{where}: a base component needs a location")
+    transitions = []
+    for k, tr in enumerate(c for c in element if _tag(c) == "transition"):
+        at = f"{where}, transition {k}"
+        source, target = ids.get(tr.get("source")), ids.get(tr.get("target"))
+        if source is None or target is None:
+            raise ModelError(f"{at}: source or target is not a location id")
+        guard, reset, label = "True", {}, None
+        for child in tr:
+            text = (child.text or "").strip()
+            if _tag(child) == "label" and text:
+                label = text
+            elif _tag(child) == "guard" and text:
+                guard = _to_hybrid(text, f"{at}, guard")
+            elif _tag(child) == "assignment" and text:
+                for part in _conjuncts(text):
+                    match = re.fullmatch(r"([A-Za-z_][A-Za-z_0-9.]*)\s*'?\s*(?::=|==)\s*(.+)", part)
+                    if not match:
+                        raise ModelError(f"{at}, assignment: '{limits.shown(part)}' is not x' := expression "
+                                         "(non-deterministic assignments are not simulable)")
+                    reset[match.group(1)] = _to_hybrid(match.group(2), f"{at}, assignment")
+        transitions.append(Transition(source, target, guard, reset, label=label))
+    note = next((c.text or "" for c in element if _tag(c) == "note"), "").strip()
+    return _Base(element.get("id"), states, constants, labels, modes, transitions, modes[0].name, note)
+
+
+def _config(path: Path) -> dict[str, str]:
+    cfg = path.with_suffix(".cfg")
+    if not cfg.exists():
+        return {}
+    out = {}
+    for line in limits.read_text(cfg).splitlines():
+        line = line.split("#", 1)[0].strip()
+        if "=" in line:
+            key, value = line.split("=", 1)
+            out[key.strip()] = value.strip().strip('"')
+    return out
+
+
+def read(path: str | Path) -> SpaceExModel:
+    """Read a SpaceEx XML file (and its ``.cfg``, when there is one) into an automaton."""
+    path = Path(path)
+    root = _parse_xml(path)
+    components = {c.get("id"): c for c in root if _tag(c) == "component"}
+    if not components:
+        raise ModelError(f"{path}: no component")
+    config = _config(path)
+    system = config.get("system") or list(components)[-1]
+    if system not in components:
+        raise ModelError(f"{path}: the configuration's system '{system}' is not a component "
+                         f"(components: {', '.join(components)})")
+    initially = config.get("initially", "")
+    values, points, ranges, locations = {}, {}, {}, {}
+    for part in _conjuncts(initially):
+        loc = re.fullmatch(r"loc\(\s*([^)]*)\s*\)\s*==\s*([A-Za-z_0-9.]+)", part)
+        if loc:
+            locations[loc.group(1)] = loc.group(2)
+            continue
+        atom = re.fullmatch(r"([A-Za-z_][A-Za-z_0-9.]*)\s*(==|>=|<=)\s*([-+0-9.eE]+)", part)
+        if not atom:
+            raise ModelError(f"{path.with_suffix('.cfg')}: initially: '{limits.shown(part)}' is not x == c, "
+                             "x >= c, x <= c or loc(name) == location")
+        name, op, number = atom.group(1), atom.group(2), float(atom.group(3))
+        if op == "==":
+            points[name] = number
+        else:
+            low, high = ranges.get(name, (None, None))
+            ranges[name] = (number, high) if op == ">=" else (low, number)
+    automaton = _instantiate(components, system, {}, f"{path}", points, ranges, locations, values)
+    forbidden = config.get("forbidden")
+    return SpaceExModel(automaton, _to_hybrid(forbidden, "forbidden") if forbidden else None)
+
+
+def _initial_value(name, points, ranges, where):
+    if name in points:
+        return points[name]
+    if name in ranges:
+        low, high = ranges[name]
+        if low is None or high is None:
+            raise ModelError(f"{where}: initially bounds '{name}' on one side only; give both ends of its range")
+        return [low, high]
+    return 0.0
+
+
+def _instantiate(components, name, mapping, where, points, ranges, locations, values,
+                 instance: str | None = None) -> Automaton:
+    """The component ``name`` with its parameters renamed by ``mapping`` (name -> network name
+    or number)."""
+    element = components.get(name)
+    if element is None:
+        raise ModelError(f"{where}: component '{name}' is bound but not defined")
+    binds = [c for c in element if _tag(c) == "bind"]
+    if not binds:
+        base = _base(element, f"{where}, component '{name}'")
+        renames = {k: v for k, v in mapping.items() if not _is_number(v)}
+        numbers = {k: float(v) for k, v in mapping.items() if _is_number(v)}
+
+        def local(text):
+            return _rename(text, renames)
+
+        states = [renames.get(s, s) for s in base.states if s not in numbers]
+        params = {}
+        for c in base.constants:
+            if c in numbers:
+                params[c] = numbers[c]
+            elif renames.get(c, c) in values:
+                params[renames.get(c, c)] = values[renames.get(c, c)]
+            else:
+                raise ModelError(f"{where}, component '{name}': constant '{c}' has no value (bind it to a number)")
+        modes = [Mode(m.name, {renames.get(s, s): local(e) for s, e in m.flow.items()},
+                      local(m.invariant) if m.invariant else None) for m in base.modes]
+        transitions = [Transition(t.source, t.target, local(t.guard), {renames.get(s, s): local(e) for s, e in t.reset.items()},
+                                  label=renames.get(t.label, t.label) if t.label else None) for t in base.transitions]
+        start = locations.get(instance or "", locations.get("", base.first))
+        state = {s: _initial_value(s, points, ranges, where) for s in states}
+        try:
+            return Automaton(instance or name, states, params, modes, transitions, {"mode": start, "state": state},
+                             description=base.note)
+        except ModelError as exc:
+            raise ModelError(f"{where}, component '{name}': {exc}") from None
+    parts = []
+    for bind in binds:
+        inner = {m.get("key"): (m.text or "").strip() for m in bind if _tag(m) == "map"}
+        resolved = {k: mapping.get(v, v) for k, v in inner.items()}
+        parts.append(_instantiate(components, bind.get("component"), resolved, where, points, ranges, locations,
+                                  values, bind.get("as") or bind.get("component")))
+    if len(parts) == 1:  # a network around one component (as hybrid writes them) is that component
+        return parts[0]
+    return compose(*parts, name=instance or name)
+
+
+def _is_number(text: Any) -> bool:
+    try:
+        float(text)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+# ------------------------------------------------------------------ writing
+
+_NOT_IN_SPACEEX = ("if", "else", "min", "max", "abs", "sign", "floor", "ceil", "atan2", "hypot", "interp", "interp2",
+                   "sum", "argmin", "argmax", "not", "!=")
+
+
+def _to_spaceex(text: str, where: str) -> str:
+    for word in _NOT_IN_SPACEEX:
+        pattern = r"!=" if word == "!=" else rf"\b{word}\b"
+        if re.search(pattern, text):
+            raise ModelError(f"{where}: '{word}' has no SpaceEx equivalent (in '{limits.shown(text)}')")
+    if re.search(r"\bor\b", text):
+        raise ModelError(f"{where}: a disjunction ('or') is not a SpaceEx guard or invariant; split the transition")
+    if re.search(r"\[", text):
+        raise ModelError(f"{where}: parameter arrays have no SpaceEx equivalent (in '{limits.shown(text)}')")
+    return re.sub(r"\s+", " ", text.replace("**", "^").replace(" and ", " & ")).strip()
+
+
+def write(automaton: Automaton, path: str | Path) -> None:
+    """Write ``automaton`` as one SpaceEx base component plus a network ``system`` binding its
+    parameter values, and the ``.cfg`` (system, initially) next to it."""
+    path = Path(path)
+    a = automaton
+    where = f"SpaceEx export of '{a.name}'"
+    for m in a.modes:
+        if m.outputs:
+            raise ModelError(f"{where}: mode '{m.name}' has outputs, which SpaceEx cannot express (inline them)")
+        if m.terminal:
+            raise ModelError(f"{where}: mode '{m.name}' is terminal, which SpaceEx cannot express")
+        if m.events:
+            raise ModelError(f"{where}: mode '{m.name}' records events, which SpaceEx cannot express")
+    for tr in a.transitions:
+        if tr.priority:
+            raise ModelError(f"{where}: transition '{tr.name}' has priority {tr.priority}; SpaceEx has no priorities")
+        if tr.foreach:
+            raise ModelError(f"{where}: transition '{tr.name}' is a family (foreach); write its members out")
+    if any(isinstance(v, tuple) for v in a.params.values()):
+        raise ModelError(f"{where}: parameter arrays have no SpaceEx equivalent")
+    ns = "http://www-verimag.imag.fr/xml-namespaces/sspaceex"
+    root = ET.Element("sspaceex", {"xmlns": ns, "version": "0.2", "math": "SpaceEx"})
+    base = ET.SubElement(root, "component", {"id": a.name})
+    if a.description:
+        ET.SubElement(base, "note").text = a.description
+    states = list(a.states) + list(a.discrete)
+    for s in states:
+        ET.SubElement(base, "param", {"name": s, "type": "real", "local": "false", "d1": "1", "d2": "1",
+                                      "dynamics": "any"})
+    for p in a.params:
+        ET.SubElement(base, "param", {"name": p, "type": "real", "local": "false", "d1": "1", "d2": "1",
+                                      "dynamics": "const"})
+    labels = list(dict.fromkeys(tr.label for tr in a.transitions if tr.label))
+    for label in labels:
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z_0-9]*", label):
+            raise ModelError(f"{where}: label '{label}' is not a SpaceEx name (letters, digits and _)")
+    for m in a.modes:
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z_0-9]*", m.name):
+            raise ModelError(f"{where}: mode '{m.name}' is not a SpaceEx location name (letters, digits and _)")
+    for label in labels:
+        ET.SubElement(base, "param", {"name": label, "type": "label", "local": "false"})
+    ids = {m.name: str(k + 1) for k, m in enumerate(a.modes)}
+    for m in a.modes:
+        loc = ET.SubElement(base, "location", {"id": ids[m.name], "name": m.name})
+        if m.invariant:
+            ET.SubElement(loc, "invariant").text = _to_spaceex(m.invariant, f"{where}, mode '{m.name}', invariant")
+        flows = [f"{s}' == {_to_spaceex(m.flow.get(s, '0'), f'{where}, mode {m.name!r}, flow')}" for s in states]
+        ET.SubElement(loc, "flow").text = " & ".join(flows)
+    for tr in a.transitions:
+        element = ET.SubElement(base, "transition", {"source": ids[tr.source], "target": ids[tr.target]})
+        if tr.label:
+            ET.SubElement(element, "label").text = tr.label
+        ET.SubElement(element, "guard").text = _to_spaceex(tr.guard, f"{where}, transition '{tr.name}', guard")
+        if tr.reset:
+            ET.SubElement(element, "assignment").text = " & ".join(
+                f"{s}' := {_to_spaceex(e, f'{where}, transition {tr.name!r}, reset')}" for s, e in tr.reset.items())
+    network = ET.SubElement(root, "component", {"id": "system"})
+    for s in states:
+        ET.SubElement(network, "param", {"name": s, "type": "real", "local": "false", "d1": "1", "d2": "1",
+                                         "dynamics": "any", "controlled": "true"})
+    for label in labels:
+        ET.SubElement(network, "param", {"name": label, "type": "label", "local": "false"})
+    bind = ET.SubElement(network, "bind", {"component": a.name, "as": a.name})
+    for s in states + labels:
+        ET.SubElement(bind, "map", {"key": s}).text = s
+    for p, v in a.params.items():
+        ET.SubElement(bind, "map", {"key": p}).text = repr(float(v))
+    ET.indent(root)
+    text = ET.tostring(root, encoding="unicode", xml_declaration=False)
+    path.write_text('<?xml version="1.0" encoding="UTF-8"?>\n' + text + "\n", encoding="utf-8")
+    boxes = a.initial_set
+    atoms = []
+    for s in states:
+        low, high = boxes[s]
+        atoms += [f"{s} == {low!r}"] if low == high else [f"{s} >= {low!r}", f"{s} <= {high!r}"]
+    atoms.append(f"loc({a.name}) == {a.initial['mode']}")
+    path.with_suffix(".cfg").write_text(f'system = "system"\ninitially = "{" & ".join(atoms)}"\n', encoding="utf-8")

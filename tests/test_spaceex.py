@@ -1,0 +1,91 @@
+"""Issue 14, SpaceEx interchange: a network file written from the published bouncing-ball
+example (tests/spaceex/bball_net.xml and .cfg) read and simulated against its closed form
+and its safe set; hybrid -> SpaceEx -> hybrid round trips; what SpaceEx cannot express is
+a ModelError naming it."""
+
+import math
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import hybrid
+from hybrid.spaceex import read, write
+from models import bouncing_ball, sampled_data, thermostat
+
+HERE = Path(__file__).parent / "spaceex"
+
+
+def test_a_spaceex_network_reads_as_the_composition_of_its_binds():
+    model = read(HERE / "bball_net.xml")
+    a = model.automaton
+    assert a.states == ("pos", "vel", "bounces") and dict(a.params) == {"g": 9.81, "c": 0.75}
+    assert a.initial_set["pos"] == (10.0, 10.2) and a.initial["mode"] == "always|count"
+    assert model.forbidden == "pos < 0"
+    (tr,) = a.transitions
+    assert tr.label == "hop" and dict(tr.reset) == {"vel": "-c*vel", "bounces": "bounces + 1"}  # synchronised
+    traj = hybrid.simulate(a, 12.0, rtol=1e-10, atol=1e-12)
+    # Closed form from the set's centre h = 10.1: impacts at t1 = sqrt(2h/g), then every 2 c^k v1 / g later.
+    h, g, c = 10.1, 9.81, 0.75
+    t1 = math.sqrt(2 * h / g)
+    times, v = [t1], c * g * t1
+    while len(times) < len(traj.jumps):
+        times.append(times[-1] + 2 * v / g)
+        v *= c
+    assert [jp.t for jp in traj.jumps] == pytest.approx(times, abs=1e-8)
+    assert [jp.post["bounces"] for jp in traj.jumps] == list(range(1, len(traj.jumps) + 1))
+    # The forbidden set pos < 0 is never entered (beyond the event tolerance).
+    assert traj.state("pos").min() > -1e-9
+
+
+def test_the_command_line_simulates_a_spaceex_file():
+    run = subprocess.run(["hybrid", "simulate", str(HERE / "bball_net.xml"), "--t-final", "3"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0 and "final mode   always|count" in run.stdout and "jumps        1" in run.stdout
+
+
+@pytest.mark.parametrize("model", [bouncing_ball.build(), sampled_data.build().with_initial(x=[0.5, 1.5])],
+                         ids=["bouncing_ball", "sampled_data"])
+def test_hybrid_to_spaceex_to_hybrid_is_the_same_automaton(tmp_path, model):
+    if model.modes[0].outputs:  # sampled_data's output has no SpaceEx form: drop it for the round trip
+        model = hybrid.from_dict({**model.to_dict(), "modes": [
+            {k: v for k, v in m.to_dict().items() if k != "outputs"} for m in model.modes]})
+    hybrid.dump(model, tmp_path / "m.xml")
+    assert (tmp_path / "m.cfg").exists()
+    back = hybrid.load(tmp_path / "m.xml")
+    assert back == model
+    text = (tmp_path / "m.xml").read_text()
+    assert "<flow>" in text and "dynamics=\"const\"" in text
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["transitions"][0].update(priority=2), "has priority 2; SpaceEx has no priorities"),
+    (lambda d: d["transitions"][0].update(guard="x <= 0 if v < 0 else x < -1"), "'if' has no SpaceEx equivalent"),
+    (lambda d: d["modes"][0].update(outputs={"energy": "v*v"}), "has outputs"),
+    (lambda d: d["transitions"][0].update(guard="abs(x) <= 0 and v < 0"), "'abs' has no SpaceEx equivalent"),
+    (lambda d: d["transitions"][0].update(label="a bounce"), "label 'a bounce' is not a SpaceEx name"),
+])
+def test_what_spaceex_cannot_express_is_named_on_export(tmp_path, change, message):
+    data = bouncing_ball.build().to_dict()
+    change(data)
+    with pytest.raises(hybrid.ModelError, match=message):
+        write(hybrid.from_dict(data), tmp_path / "m.xml")
+    with pytest.raises(hybrid.ModelError, match="label 'switch o(n|ff)' is not a SpaceEx name"):
+        write(thermostat.build(), tmp_path / "t.xml")
+
+
+@pytest.mark.parametrize("body, message", [
+    ('<!DOCTYPE x [<!ENTITY a "b">]><sspaceex/>', "a DTD or an entity declaration is not accepted"),
+    ("<sspaceex><component id='c'>", "not valid XML"),
+    ("<sspaceex/>", "no component"),
+    ("<sspaceex><component id='c'><param name='x' type='real' dynamics='any'/>"
+     "<location id='1' name='l'><flow>x' &lt;= 1</flow></location></component></sspaceex>",
+     "is not x' == expression"),
+    ("<sspaceex><component id='c'><param name='x' type='real' dynamics='any'/><param name='y' type='real' "
+     "dynamics='any'/><location id='1' name='l'><flow>x' == 1</flow></location></component></sspaceex>",
+     "leaves y unconstrained"),
+])
+def test_bad_spaceex_files_are_named(tmp_path, body, message):
+    (tmp_path / "bad.xml").write_text(body)
+    with pytest.raises(hybrid.ModelError, match=message):
+        hybrid.load(tmp_path / "bad.xml")
