@@ -214,6 +214,10 @@ class Flows:
                     t_event, y_event, disarmed, stop, enabled = event
                     if stop is not None:
                         x_event = np.concatenate([y_event, discrete])
+                        if t_eval is not None:
+                            # the requested times of this step before the event (found by a new user:
+                            # they were lost, the step returning before record_flow)
+                            self.record_requested(t_prev, t_event, dense, j, discrete, closed=False)
                         self.finish_segment(segment, dense, t_event)
                         self.rec.add(t_event, j, self.mode, x_event)
                         return t_event, x_event, disarmed, stop, enabled
@@ -266,7 +270,13 @@ class Flows:
         if self.t_eval is None:
             self.rec.add(t_new, j, self.mode, np.concatenate([y_new, discrete]) if self.nd else y_new)
             return
-        inside = self.t_eval[(self.t_eval > t_prev) & (self.t_eval <= t_new)]
+        self.record_requested(t_prev, t_new, dense, j, discrete)
+
+    def record_requested(self, t_prev, t_new, dense, j, discrete, closed: bool = True) -> None:
+        """The requested times (t_eval) in (t_prev, t_new] (``closed=False``: (t_prev, t_new),
+        the end being a jump's pre-jump sample, recorded anyway), from the step's dense output."""
+        upper = (self.t_eval <= t_new) if closed else (self.t_eval < t_new)
+        inside = self.t_eval[(self.t_eval > t_prev) & upper]
         for te in inside:
             y = np.asarray(dense(te)).reshape(-1)[:self.nc]
             self.rec.add(float(te), j, self.mode, np.concatenate([y, discrete]))

@@ -74,12 +74,19 @@ class Run(Flows):
         for name, value in (("rtol", rtol), ("atol", atol), ("event_tol", event_tol)):
             if not (np.ndim(value) == 0 and float(value) >= 0 and math.isfinite(float(value))):
                 raise ModelError(f"simulate: {name} must be a finite number >= 0, got {value!r}")
+        if not float(atol) > 0:
+            # With atol = 0 scipy's error norm divides by |y|: LSODA fails with "illegal input", and
+            # the Runge-Kutta steppers never finish once a state passes through 0 (a bounce).
+            raise ModelError(f"simulate: atol must be > 0, got {atol!r} (an absolute tolerance below the "
+                             "states' scale, e.g. 1e-12, is as good as pure relative control)")
         if not float(max_step) > 0:
             raise ModelError(f"simulate: max_step must be > 0, got {max_step!r}")
         if first_step is not None and not (0 < float(first_step) < math.inf):
             raise ModelError(f"simulate: first_step must be > 0 and finite, got {first_step!r}")
         self.options = {"rtol": rtol, "atol": atol, "max_step": max_step}
         self.first_step = None if first_step is None else float(first_step)
+        if isinstance(max_jumps, bool) or not isinstance(max_jumps, (int, np.integer)) or max_jumps < 0:
+            raise ModelError(f"simulate: max_jumps must be an integer >= 0, got {max_jumps!r}")
         self.max_jumps = int(max_jumps)
         self.max_steps = None if max_steps is None else int(max_steps)
         self.time_limit = None if time_limit is None else float(time_limit)
@@ -316,6 +323,9 @@ class Run(Flows):
                     disarmed = None
                 enabled = rt.enabled(values, disarmed)
             if enabled:
+                if len(self.rec.jumps) >= self.max_jumps:  # max_jumps = 0: not even the first
+                    return self.trajectory("max_jumps", f"max_jumps = {self.max_jumps} reached at "
+                                           f"t = {self.real(t):.10g}")
                 tr, best = choose(enabled, self.ties)
                 if len(best) > 1 and self.ties == "error":
                     raise self.fail(f"transitions '{best[0].name}' and '{best[1].name}' are enabled together with "

@@ -362,3 +362,30 @@ def test_the_readme_shows_only_flags_that_exist():
         assert flags <= known, (command, flags - known)
     assert {"--x0", "--mode", "--t-eval", "--dense", "--jacobian", "--rtol", "--atol", "--max-jumps",
             "--csv"} <= shown["simulate"] and "sweep" in shown
+
+
+# ------------------------------------------------------------------ found by a new user's test
+
+
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "Radau"])
+def test_every_requested_time_is_kept_up_to_each_jump(method):
+    """--t-eval 0:5:501 on the ball from x = 2 kept 337 of the 501 times: the step that held
+    a jump returned before recording the requested times before it."""
+    grid = np.linspace(0.0, 5.0, 501)
+    traj = hybrid.simulate(bouncing_ball.build().with_initial(x=2.0), 5.0, t_eval=grid, method=method)
+    assert traj.termination == "t_final"
+    kept = set(traj.t.tolist())
+    assert all(t in kept for t in grid)
+    assert len(traj.t) == len(grid) + 2 * len(traj.jumps)  # plus each jump's pre and post samples
+
+
+def test_two_unlabelled_loops_are_not_reported_overlapping():
+    """Both loops are named 'm -> m'; their guards x >= 1 and x <= -1 never hold together."""
+    from verification import check_structure
+
+    model = hybrid.Automaton("loops", ["x"], {}, [hybrid.Mode("m", {"x": "1"})],
+                             [hybrid.Transition("m", "m", "x >= 1", reset={"x": "0"}),
+                              hybrid.Transition("m", "m", "x <= -1", reset={"x": "0"})],
+                             {"mode": "m", "state": {"x": 0.0}})
+    report = check_structure(model)
+    assert not [f for f in report.findings if f.check == "overlap" and f.outcome == "falsified"]

@@ -367,3 +367,53 @@ def test_the_derivative_tapes_agree_with_casadi_away_from_rounding(text):
         for tape, ref in ((gradient, g_ref), (hessian, h_ref)):
             lo, hi, _ = evaluate(tape, list(point), list(point))
             assert np.allclose(lo, ref, rtol=1e-12, atol=1e-14) and np.allclose(hi, ref, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("build, kind", [
+    # h = max(x, y) on the slice x = 0: the flow (-1, 1) leaves {h <= 0} at once (h = t), but
+    # the max's derivative took its first argument at the tie (h' = x' = -1).
+    (lambda: (hybrid.Automaton("k2", ["x", "y"], {}, [hybrid.Mode("m", {"x": "-1", "y": "1"})], [],
+                               {"mode": "m", "state": {"x": 0.0, "y": 0.0}}),
+              "max(x, y)", {"x": (0, 0), "y": (-1, 0)}), "invariant"),
+    (lambda: (hybrid.Automaton("k3", ["x", "y"], {}, [hybrid.Mode("m", {"x": "-1", "y": "1"})], [],
+                               {"mode": "m", "state": {"x": 0.0, "y": 0.0}}),
+              "max(y, x)", {"x": (0, 0), "y": (-1, 0)}), "invariant"),
+])
+def test_a_slice_through_a_tie_is_not_proved_by_one_branch(build, kind):
+    """Found by a second review: on a region flat in one dimension a comparison is settled
+    exactly at its tie, and min/max/abs/if-else took one branch's derivative; now the hull of
+    both (the rate along the flow may be either)."""
+    model, h, region = build()
+    report = prove_invariant(model, "m", h, region, max_boxes=2000, time_limit=20)
+    assert not report.proved
+
+
+@pytest.mark.parametrize("V, strict", [("max(-x, x) + y**2", True), ("(x if x > 0 else -x) + y**2", True),
+                                       ("abs(x) + y**2", False), ("sqrt(x**2) + y**2", False)])
+def test_lyapunov_on_a_slice_through_a_kink_is_not_proved(V, strict):
+    """x' = 1, y' = -y on the slice x = 0: V = |x| + y^2 = t + y0^2 e^(-2t) first grows where
+    2 y0^2 < 1, so neither V' < 0 nor V' <= 0 holds there."""
+    model = hybrid.Automaton("kink", ["x", "y"], {}, [hybrid.Mode("m", {"x": "1", "y": "-y"})], [],
+                             {"mode": "m", "state": {"x": 0.0, "y": 0.0}})
+    report = prove_lyapunov(model, V, {"x": (0, 0), "y": (-1, 1)}, strict=strict, max_boxes=2000, time_limit=20)
+    assert not report.proved
+
+
+def test_a_certificate_of_no_proof_is_not_verified_and_claims_are_stated_from_the_spec():
+    """Found by the second review: a falsified condition or an empty list gave ok = True, and a
+    spec edited to a weaker claim was shown under the file's old subject text."""
+    unstable = hybrid.Automaton("u", ["x"], {}, [hybrid.Mode("m", {"x": "x"})], [], {"mode": "m", "state": {"x": 1.0}})
+    report = prove_lyapunov(unstable, "x**2", {"x": (0.5, 1.0)})
+    assert report.findings[0].outcome == "falsified"
+    assert not check_certificate(unstable, report.certificate).ok
+    empty = dict(report.certificate, conditions=[])
+    assert not check_certificate(unstable, empty).ok
+    forged = copy.deepcopy(report.certificate)
+    (condition,) = forged["conditions"]
+    condition["spec"]["where"] = "x > 5"
+    condition["outcome"] = "proved"
+    condition["leaves"] = [["", "outside", None, []]]
+    result = check_certificate(unstable, forged)
+    assert result.ok  # the weaker claim holds (nothing is left where x > 5 on [0.5, 1]) ...
+    assert "where x > 5" in result.conditions[0]["subject"]  # ... and is what the check says it verified
+    assert "where x > 5" in str(result)

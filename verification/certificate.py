@@ -28,7 +28,7 @@ from mpmath import iv
 
 import hybrid
 
-from .tape import Tape, polynomial
+from .tape import HULL, Tape, polynomial
 
 _STEP = re.compile(r"(\d+)([LR])")
 
@@ -65,9 +65,12 @@ def check_certificate(automaton: hybrid.Automaton, certificate: dict, *, precisi
     try:
         for condition in certificate.get("conditions", []):
             spec = condition.get("spec", {})
-            entry = {"subject": spec.get("subject", "?"), "boxes": len(condition.get("leaves", [])), "status": ""}
+            # the claim is stated from the spec the boxes are checked against, not from the
+            # file's own subject text (a review edited one without the other)
+            entry = {"subject": describe(spec), "boxes": len(condition.get("leaves", [])), "status": ""}
             if condition.get("outcome") != "proved":
                 entry["status"] = f"not a proof ({condition.get('outcome')})"
+                ok = False
                 results.append(entry)
                 continue
             try:
@@ -83,7 +86,34 @@ def check_certificate(automaton: hybrid.Automaton, certificate: dict, *, precisi
     finally:
         iv.prec = old
     proved = sum(1 for r in results if r["status"] == "verified")
+    if not results:
+        return CertificateCheck(False, results, "the certificate holds no condition")
     return CertificateCheck(ok, results, f"{proved} of {len(results)} conditions verified box by box")
+
+
+def describe(spec: dict) -> str:
+    """The claim a condition's spec makes, in words (what the checker verifies)."""
+    try:
+        region = ", ".join(f"{k} in [{float(a):g}, {float(b):g}]" for k, (a, b) in spec["region"].items())
+        kind = spec["kind"]
+        if kind == "lyapunov-flow":
+            alpha = float(spec.get("alpha", 0.0))
+            rel = "<" if spec.get("strict", True) else "<="
+            claim = f"mode '{spec['mode']}': V' {'+ ' + repr(alpha) + ' V ' if alpha else ''}{rel} 0, V = {spec['V']}"
+        elif kind == "lyapunov-jump":
+            claim = f"transition '{spec['name']}': V(reset(x)) <= V(x) on its guard, V = {spec['V']}"
+        elif kind == "invariant-flow":
+            claim = f"mode '{spec['mode']}': {spec['style']} invariance of h = {spec['h']} (delta {spec.get('delta', 0.0)!r})"
+        else:
+            claim = f"transition '{spec['name']}': {spec['style']} invariance of h = {spec['h']} across the jump"
+        extra = ""
+        if spec.get("where"):
+            extra += f" where {spec['where']}"
+        if spec.get("exclude"):
+            extra += f", outside the ball of radius {float(spec['exclude']):g} around {spec.get('equilibrium')}"
+        return f"{claim}, for every point of {region}{extra}"
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return f"an unreadable condition ({spec.get('subject', '?') if isinstance(spec, dict) else '?'})"
 
 
 # ------------------------------------------------------------------ tiling
@@ -180,6 +210,10 @@ def _atan2(y, x):
 
 
 def _op(code, x, y):
+    if code == HULL:
+        low = x.a if x.a < y.a else y.a
+        high = x.b if x.b > y.b else y.b
+        return iv.mpf([low.a, high.b])
     if code == ca.OP_ADD:
         return x + y
     if code == ca.OP_SUB:
@@ -272,7 +306,7 @@ def _op(code, x, y):
 _JUMPING = {ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_NOT, ca.OP_AND, ca.OP_OR, ca.OP_SIGN, ca.OP_FLOOR,
             ca.OP_CEIL, ca.OP_IF_ELSE_ZERO}
 _BINARY = {ca.OP_ADD, ca.OP_SUB, ca.OP_MUL, ca.OP_DIV, ca.OP_POW, ca.OP_CONSTPOW, ca.OP_FMIN, ca.OP_FMAX,
-           ca.OP_ATAN2, ca.OP_HYPOT, ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_AND, ca.OP_OR}
+           ca.OP_ATAN2, ca.OP_HYPOT, ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_AND, ca.OP_OR, HULL}
 
 
 def _evaluate(tape: Tape, box: list) -> tuple[list, bool]:
@@ -285,7 +319,7 @@ def _evaluate(tape: Tape, box: list) -> tuple[list, bool]:
         if code == ca.OP_INPUT:
             w[o] = box[a]
         elif code == ca.OP_CONST:
-            w[o] = iv.mpf(c)
+            w[o] = iv.mpf(c) if c == c else None  # NaN: a derivative undefined there
         elif code == ca.OP_OUTPUT:
             out[o] = w[a]
         elif code == ca.OP_IF_ELSE_ZERO:
@@ -307,6 +341,8 @@ def _evaluate(tape: Tape, box: list) -> tuple[list, bool]:
                 jumps = True
                 continue
             if code == ca.OP_ATAN2 and y.a <= 0 and x.a <= 0 <= x.b:
+                jumps = True
+            if code == HULL and (x.a != y.a or x.b != y.b):
                 jumps = True
             try:
                 r = _op(code, x, y)

@@ -38,7 +38,7 @@ from fractions import Fraction
 
 import casadi as ca
 
-from .tape import Tape
+from .tape import HULL, Tape
 
 _CONST, _INPUT, _OUTPUT = ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT
 #: Operations whose derivative is zero wherever it exists (they jump, or are constant).
@@ -46,7 +46,9 @@ _FLAT = frozenset({ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_NOT, ca.OP_AND,
                    ca.OP_SIGN, ca.OP_FLOOR, ca.OP_CEIL})
 _BINARY = frozenset({ca.OP_ADD, ca.OP_SUB, ca.OP_MUL, ca.OP_DIV, ca.OP_POW, ca.OP_CONSTPOW, ca.OP_ATAN2,
                      ca.OP_HYPOT, ca.OP_FMIN, ca.OP_FMAX, ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_AND,
-                     ca.OP_OR, ca.OP_IF_ELSE_ZERO})
+                     ca.OP_OR, ca.OP_IF_ELSE_ZERO, HULL})
+_COMPARISONS = frozenset({ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE})
+_LOGIC = frozenset({ca.OP_AND, ca.OP_OR, ca.OP_NOT})
 
 
 class TapeBuilder:
@@ -126,6 +128,10 @@ class TapeBuilder:
             raise ValueError(f"a tape with {tape.n_in} inputs given {len(args)} arguments and {len(seeds)} seeds")
         value: dict[int, int] = {}
         tangent: dict[int, int | None] = {}
+        # where a comparison (and what is built of it with and/or/not) sits exactly on its
+        # boundary: an if-else there takes one branch, while the rate along a direction may be
+        # the other's (a review found V' < 0 "proved" on a slice x = 0 through |x|)
+        tie: dict[int, int | None] = {}
         outs: list[int] = [0] * tape.n_out
         touts: list[int | None] = [None] * tape.n_out
         for code, o, a, b, c in tape.ops:
@@ -142,7 +148,19 @@ class TapeBuilder:
             vb, tb = (value[b], tangent[b]) if code in _BINARY else (0, None)
             r = self.op(code, va, vb if code in _BINARY else 0)
             value[o] = r
-            tangent[o] = None if (ta is None and tb is None) or code in _FLAT else self._rule(code, r, va, ta, vb, tb)
+            if code in _COMPARISONS:
+                tie[o] = self.op(ca.OP_EQ, va, vb)
+            elif code in _LOGIC:
+                ties = [t for t in (tie.get(a), tie.get(b) if code != ca.OP_NOT else None) if t is not None]
+                tie[o] = ties[0] if len(ties) == 1 else self.op(ca.OP_OR, *ties) if ties else None
+            if ta is None and tb is None:
+                tangent[o] = None
+            elif code == ca.OP_IF_ELSE_ZERO:
+                tangent[o] = self._if_else_rule(va, tie.get(a), tb)
+            elif code in _FLAT:
+                tangent[o] = self._jump_rule(code, r, va, vb)
+            else:
+                tangent[o] = self._rule(code, r, va, ta, vb, tb)
         return outs, touts
 
     def _rule(self, code, r, va, ta, vb, tb):
@@ -203,17 +221,51 @@ class TapeBuilder:
             return div(sub(mul(vb, ta), mul(va, tb)), add(op(ca.OP_SQ, va), op(ca.OP_SQ, vb)))
         if code == ca.OP_HYPOT:
             return div(add(mul(va, ta), mul(vb, tb)), r)
-        if code == ca.OP_FABS:
-            return mul(op(ca.OP_SIGN, va), ta)
-        if code in (ca.OP_FMIN, ca.OP_FMAX):
-            first = op(ca.OP_LE, va, vb) if code == ca.OP_FMIN else op(ca.OP_LE, vb, va)
-            other = op(ca.OP_NOT, first)
-            pick_a = None if ta is None else op(ca.OP_IF_ELSE_ZERO, first, ta)
-            pick_b = None if tb is None else op(ca.OP_IF_ELSE_ZERO, other, tb)
-            return add(pick_a, pick_b)
-        if code == ca.OP_IF_ELSE_ZERO:
-            return None if tb is None else op(ca.OP_IF_ELSE_ZERO, va, tb)
+        if code == ca.OP_FABS:  # sign(a) a', and at a = 0 the hull of a' and -a'
+            zero = self.const(0.0)
+            up = op(ca.OP_IF_ELSE_ZERO, op(ca.OP_LT, zero, va), ta)
+            down = op(ca.OP_IF_ELSE_ZERO, op(ca.OP_LT, va, zero), ta)
+            at_tie = op(ca.OP_IF_ELSE_ZERO, op(ca.OP_EQ, va, zero), op(HULL, ta, neg(ta)))
+            return add(sub(up, down), at_tie)
+        if code in (ca.OP_FMIN, ca.OP_FMAX):  # the smaller (larger) one's, at a tie the hull of both
+            zero = self.const(0.0)
+            a_wins = op(ca.OP_LT, va, vb) if code == ca.OP_FMIN else op(ca.OP_LT, vb, va)
+            b_wins = op(ca.OP_LT, vb, va) if code == ca.OP_FMIN else op(ca.OP_LT, va, vb)
+            pick_a = None if ta is None else op(ca.OP_IF_ELSE_ZERO, a_wins, ta)
+            pick_b = None if tb is None else op(ca.OP_IF_ELSE_ZERO, b_wins, tb)
+            at_tie = op(ca.OP_IF_ELSE_ZERO, op(ca.OP_EQ, va, vb), op(HULL, zero if ta is None else ta,
+                                                                         zero if tb is None else tb))
+            return add(add(pick_a, pick_b), at_tie)
+        if code == HULL:
+            zero = self.const(0.0)
+            return op(HULL, zero if ta is None else ta, zero if tb is None else tb)
         raise ValueError(f"no derivative rule for operation {code}")
+
+    def _if_else_rule(self, condition: int, condition_tie: int | None, tx: int | None) -> int | None:
+        """The derivative of ``c ? x : 0``: x' where c holds, 0 where it does not; where c is
+        exactly on its boundary (a comparison tied, or a numeric condition at 0) the hull of x'
+        and 0, so that CasADi's if_else(c, a, b) = (c ? a : 0) + (!c ? b : 0) encloses both
+        branches' rates."""
+        if tx is None:
+            return None
+        op = self.op
+        boundary = condition_tie if condition_tie is not None else op(ca.OP_EQ, condition, self.const(0.0))
+        inside = op(ca.OP_IF_ELSE_ZERO, op(ca.OP_NOT, boundary), op(ca.OP_IF_ELSE_ZERO, condition, tx))
+        return self.add(inside, op(ca.OP_IF_ELSE_ZERO, boundary, op(HULL, tx, self.const(0.0))))
+
+    def _jump_rule(self, code: int, r: int, va: int, vb: int) -> int | None:
+        """Comparisons, sign, floor and ceil used as values: 0 where they are constant,
+        undefined (NaN: no bound is certified) exactly where they jump."""
+        op, nan = self.op, self.const(float("nan"))
+        if code in _COMPARISONS:
+            at_jump = op(ca.OP_EQ, va, vb)
+        elif code == ca.OP_SIGN:
+            at_jump = op(ca.OP_EQ, va, self.const(0.0))
+        elif code in (ca.OP_FLOOR, ca.OP_CEIL):
+            at_jump = op(ca.OP_EQ, va, r)
+        else:
+            return None  # and/or/not of comparisons: their jumps are the comparisons'
+        return op(ca.OP_IF_ELSE_ZERO, at_jump, nan)
 
     def _minus_one(self, exponent: int, c: float | None) -> int:
         """A register holding the exponent minus 1: a constant where c - 1 is exact in
@@ -273,6 +325,9 @@ def to_casadi(tape: Tape, inputs: ca.SX) -> list[ca.SX]:
             work[o] = ca.SX(c)
         elif code == _OUTPUT:
             outs[o] = work[a]
+        elif code == HULL:
+            # one of two one-sided values; plain floats take the larger (falsification checks it)
+            work[o] = ca.fmax(work[a], work[b])
         elif code in _BINARY:
             work[o] = ca.SX.binary(code, work[a], work[b])
         else:

@@ -35,7 +35,7 @@ from collections.abc import Sequence
 import casadi as ca
 from flint import arb
 
-from .tape import Tape
+from .tape import HULL, Tape
 
 NAN = math.nan
 INF = math.inf
@@ -327,6 +327,7 @@ _BINARY = {
     ca.OP_NE: lambda al, ah, bl, bh: _compare("ne", al, ah, bl, bh),
     ca.OP_AND: lambda al, ah, bl, bh: _logic("and", al, ah, bl, bh),
     ca.OP_OR: lambda al, ah, bl, bh: _logic("or", al, ah, bl, bh),
+    HULL: lambda al, ah, bl, bh: (min(al, bl), max(ah, bh)),
 }
 #: Operations whose result jumps where their outcome changes.
 _JUMPS = frozenset({ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_NOT, ca.OP_AND, ca.OP_OR,
@@ -353,6 +354,8 @@ def evaluate(tape: Tape, lower: Sequence[float], upper: Sequence[float]) -> tupl
                 continue
             if code == ca.OP_ATAN2 and xl_cut(bl, bh, al, ah):
                 jumpy = True
+            if code == HULL and (al != bl or ah != bh):
+                jumpy = True  # one of two values (a kink's sides): nothing continuous to expand
             rl, rh = f(al, ah, bl, bh)
         elif code == ca.OP_INPUT:
             rl, rh = lower[a], upper[a]

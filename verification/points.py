@@ -17,7 +17,7 @@ import casadi as ca
 from flint import arb, ctx
 
 from .intervals import _BINARY
-from .tape import Tape
+from .tape import HULL, Tape
 
 
 def point_value(tape: Tape, point: Sequence[float], precision: int = 256) -> list[arb]:
@@ -122,6 +122,8 @@ def _point_op(code, x, y):
         return (x * x + y * y).sqrt()
     if code == ca.OP_ASSIGN:
         return x
+    if code == HULL:
+        return x.union(y)
     # Comparisons, logic, sign, floor, ceil: decided exactly or not at all.
     if code in (ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE):
         if code == ca.OP_LT:

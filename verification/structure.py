@@ -106,20 +106,22 @@ def check_structure(automaton: hybrid.Automaton, region: dict | None = None, sam
     X = sampler.X
     for mode in sampler.view.modes():
         trs = sampler.view.transitions(mode)
-        holds = {tr.name: sampler.guard(tr, X) for tr in trs}
+        # by position: two unlabelled loops of one mode share the name 'm -> m' (a new user's
+        # model was reported overlapping on a point where one guard is false)
+        holds = [sampler.guard(tr, X) for tr in trs]
         for a in range(len(trs)):
             for b in range(a + 1, len(trs)):
                 ta, tb = trs[a], trs[b]
                 if ta.priority != tb.priority:
                     continue
-                both = np.flatnonzero(holds[ta.name] & holds[tb.name])
+                both = np.flatnonzero(holds[a] & holds[b])
                 subject = f"'{ta.name}' and '{tb.name}' out of '{mode}' (priority {ta.priority})"
                 if both.size:
                     report.findings.append(Finding("overlap", subject, "falsified", "both guards hold at once",
                                                    counterexample=sampler.point(X[both[0]]), method="sampling",
                                                    effort={"samples": len(X)}))
-        for tr in trs:
-            report.findings.append(_zeno(sampler, tr, holds[tr.name], X))
+        for tr, held in zip(trs, holds):
+            report.findings.append(_zeno(sampler, tr, held, X))
     overlaps = [f for f in report.findings if f.check == "overlap"]
     if not overlaps:
         report.findings.append(Finding("overlap", "equal-priority guards out of one mode holding together",

@@ -30,6 +30,10 @@ OPS: dict[str, int] = {
     "sinh": ca.OP_SINH, "cosh": ca.OP_COSH, "tanh": ca.OP_TANH, "atan2": ca.OP_ATAN2, "hypot": ca.OP_HYPOT,
     "const": ca.OP_CONST, "input": ca.OP_INPUT, "output": ca.OP_OUTPUT,
 }
+#: Not a CasADi operation: the interval hull of its two arguments, written only by
+#: verification.derivatives where a kink or a tie makes a derivative one of two values.
+HULL = 1000
+OPS["hull"] = HULL
 OP_NAMES: dict[int, str] = {code: name for name, code in OPS.items()}
 
 
@@ -60,7 +64,7 @@ def compile_tape(inputs: Sequence[ca.SX] | ca.SX, outputs: Sequence[ca.SX] | ca.
     ops = []
     for k in range(fn.n_instructions()):
         code = fn.instruction_id(k)
-        if code not in OP_NAMES:
+        if code not in OP_NAMES or code == HULL:
             raise TapeError(f"operation {code} ({_casadi_name(code)}) has no interval enclosure")
         args = list(fn.instruction_input(k))
         res = list(fn.instruction_output(k))
