@@ -103,17 +103,25 @@ def _parse_times(text: str) -> list[float]:
     return parse_values(text, "--t-eval")
 
 
+IMAGE_SUFFIXES = (".png", ".svg", ".pdf", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp")
+
+
 def _check_outputs(args: argparse.Namespace, flags: tuple[str, ...]) -> None:
-    """Refuse before the run an output file whose folder does not exist."""
+    """Refuse before the run an output file whose folder does not exist, or a plot whose
+    extension names no image format."""
     for flag in flags:
         target = getattr(args, flag.replace("-", "_"), None)
         if target and not Path(target).resolve().parent.is_dir():
             raise hybrid.ModelError(f"--{flag} {target}: the folder does not exist")
+        if target and Path(target).is_dir():
+            raise hybrid.ModelError(f"--{flag} {target}: is a folder; give a file name")
+        if target and flag == "plot" and Path(target).suffix.lower() not in IMAGE_SUFFIXES:
+            raise hybrid.ModelError(f"--plot {target}: use an image file ({', '.join(IMAGE_SUFFIXES)})")
 
 
 def _simulate_options(args: argparse.Namespace) -> dict:
     options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps,
-               "jacobian": args.jacobian}
+               "jacobian": args.jacobian, "ties": args.ties}
     if args.max_step is not None:
         options["max_step"] = args.max_step
     return options
@@ -125,7 +133,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     params = dict(_parse_param(p) for p in args.param)
     if params:
         model = model.with_params(**params)
-    x0 = dict(_parse_assignment("--x0", item) for item in args.x0) or None
+    pairs = [_parse_assignment("--x0", item) for item in args.x0]
+    twice = sorted({name for name, _ in pairs if [n for n, _ in pairs].count(name) > 1})
+    if twice:
+        raise hybrid.ModelError(f"--x0: '{twice[0]}' is given twice")
+    x0 = dict(pairs) or None
     options = dict(_simulate_options(args), progress=sys.stderr.isatty(), x0=x0, mode=args.mode,
                    dense_output=args.dense or bool(args.plot))
     if args.t_eval:
@@ -168,16 +180,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from hybrid.sweep import parse_grid, sweep, write_table
+    from hybrid.sweep import parse_grid, sweep, table_columns, write_table
 
     _check_outputs(args, ("table",))
+    if args.out and not Path(args.out).resolve().parent.is_dir():
+        raise hybrid.ModelError(f"--out {args.out}: the folder it goes in does not exist")
     model = _resolve(args.model)
     grid = parse_grid(args.param)
     rows = sweep(model, grid, args.t_final, out=args.out, workers=args.workers, progress=sys.stderr.isatty(),
                  force=args.force, **_simulate_options(args))
     table = Path(args.table) if args.table else (Path(args.out) / "table.csv" if args.out else None)
     if table is not None:
-        write_table(rows, table)
+        write_table(rows, table, table_columns(model, grid))
     from collections import Counter
 
     ends = Counter(r["termination"] for r in rows)
@@ -356,7 +370,9 @@ class Formatter(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if "default" in text or action.default in (None, False, [], argparse.SUPPRESS) or not action.option_strings:
+        unset = action.default is None or action.default is False or action.default == [] \
+            or action.default == argparse.SUPPRESS
+        if "default" in text or unset or not action.option_strings:
             return text
         return f"{text} (default: %(default)s)"
 
@@ -369,6 +385,8 @@ def _solver_flags(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--max-jumps", type=int, default=10_000, help="stop after this many jumps")
     sub.add_argument("--jacobian", choices=["exact", "finite-difference"], default="exact",
                      help="the flow's Jacobian for implicit steppers: CasADi's exact one or scipy's approximation")
+    sub.add_argument("--ties", choices=["error", "declaration"], default="error",
+                     help="two transitions enabled together with equal priority: an error, or the first declared")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -423,7 +441,8 @@ def parser() -> argparse.ArgumentParser:
     sim.add_argument("--x0", action="append", default=[], metavar="NAME=VALUE",
                      help="initial value of a state (repeatable; the others keep the model's)")
     sim.add_argument("--mode", default=None, help="initial mode (default: the model's)")
-    sim.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
+    sim.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                     help="override a parameter (repeatable)")
     _solver_flags(sim)
     sim.add_argument("--t-eval", metavar="START:STOP:N|T1,T2,...", default=None,
                      help="the flow samples to keep (default: every solver step); the start and the jumps are always kept")
@@ -434,6 +453,11 @@ def parser() -> argparse.ArgumentParser:
     sim.set_defaults(run=cmd_simulate)
 
     swp = sub.add_parser("sweep", help="simulate a grid of parameter values on all cores, into one table",
+                         description="One simulation per point of the grid (the product of the --param values), "
+                                     "on all cores; the table has a row per point: run, status (0: ended at "
+                                     "t-final or in a terminal mode, 1: ended early, e.g. Zeno or max-jumps, 2: a "
+                                     "simulation error, see message), termination, message, jumps, t_final, "
+                                     "zeno_time, final_mode, steps, the parameters, and the final state.",
                          epilog=EXAMPLES["sweep"], formatter_class=Formatter)
     swp.add_argument("model", help="a .toml/.json model file, or the name of a shipped model")
     swp.add_argument("--param", action="append", default=[], required=True,
@@ -499,6 +523,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.verbose:
             raise
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        if isinstance(exc, OSError) and exc.filename and exc.strerror:
+            message = f"{exc.filename}: {exc.strerror}"
         print(f"hybrid: error: {message}", file=sys.stderr)
         # Ctrl-C in a campaign: the finished runs are kept, and the shell sees an interrupt.
         campaign = sys.modules.get("hybrid.campaign")  # imported only by the commands that run campaigns

@@ -509,7 +509,11 @@ class Automaton:
             os.unlink(path)
 
     def _repr_markdown_(self) -> str:
-        lines = [f"**Automaton `{self.name}`**: {len(self.modes)} modes, {len(self.transitions)} transitions, "
+        def count(n: int, word: str) -> str:
+            return f"{n} {word}" + ("" if n == 1 else "s")
+
+        lines = [f"**Automaton `{self.name}`**: {count(len(self.modes), 'mode')}, "
+                 f"{count(len(self.transitions), 'transition')}, "
                  f"states {', '.join(self.states) or '-'}" + (f"; discrete {', '.join(self.discrete)}" if self.discrete else "")]
         for m in self.modes:
             lines.append(f"- `{m.name}`{' (terminal)' if m.terminal else ''}: "

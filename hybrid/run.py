@@ -328,9 +328,11 @@ class Run(Flows):
                                            f"t = {self.real(t):.10g}")
                 tr, best = choose(enabled, self.ties)
                 if len(best) > 1 and self.ties == "error":
-                    raise self.fail(f"transitions '{best[0].name}' and '{best[1].name}' are enabled together with "
-                                    f"equal priority {tr.priority} (give them priorities, or simulate(..., "
-                                    f"ties='declaration'))", t, x)
+                    first, second = (self.automaton.transitions[b.template] for b in best[:2])
+                    raise self.fail(f"transitions '{best[0].name}' (guard {first.guard}) and '{best[1].name}' "
+                                    f"(guard {second.guard}) are enabled together with equal priority "
+                                    f"{tr.priority} (give them priorities, or simulate(..., ties='declaration'), "
+                                    f"hybrid simulate --ties declaration)", t, x)
                 x = self.jump(tr, t, x, j)
                 j += 1
                 disarmed = tr.number if tr.target == tr.source else None

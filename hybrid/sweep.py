@@ -60,7 +60,8 @@ def parse_values(text: str, where: str) -> list[float]:
             n = int(count)
             if n < 1:
                 raise ValueError
-            values = [float(low) + (float(high) - float(low)) * k / max(n - 1, 1) for k in range(n)]
+            # 15 significant digits: 0.05 + 0.05 k reads 0.15, not 0.15000000000000002
+            values = [float(f"{float(low) + (float(high) - float(low)) * k / max(n - 1, 1):.15g}") for k in range(n)]
         else:
             values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
@@ -118,9 +119,16 @@ def sweep(automaton: Automaton, grid: Mapping[str, Sequence[float]], t_span: flo
                         force=force, desc=f"sweep {automaton.name}")
 
 
-def write_table(rows: Sequence[Mapping[str, Any]], path: str | Path) -> None:
-    """The sweep's rows as one CSV table (columns in the order of the first row)."""
-    columns = list(rows[0]) if rows else list(COLUMNS)
+def table_columns(automaton: Automaton, grid: Mapping[str, Sequence[float]]) -> list[str]:
+    """The table's columns: how each run ended, the grid point, the final state."""
+    return list(COLUMNS) + list(grid) + [f"final {s}" for s in automaton.all_states]
+
+
+def write_table(rows: Sequence[Mapping[str, Any]], path: str | Path, columns: Sequence[str] | None = None) -> None:
+    """The sweep's rows as one CSV table (``columns``: their order; default the first row's).
+    A resumed sweep reads its rows back from the campaign folder: give the columns so the
+    table is the same as the first time."""
+    columns = list(columns) if columns is not None else (list(rows[0]) if rows else list(COLUMNS))
     with open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=columns)
         writer.writeheader()

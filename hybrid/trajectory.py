@@ -287,6 +287,7 @@ class HybridTrajectory:
                 ax.axvspan(start, end, color=shades[mode], alpha=0.5, lw=0, zorder=0)
             handles += [Patch(color=shades[m], alpha=0.5, label=f"mode {m}") for m in modes]
         curves = list(self._flow_curves())
+        drawn_steps = 0
         for k, name in enumerate(names):
             column = self.state_names.index(name)
             color = f"C{k % 10}"
@@ -299,7 +300,8 @@ class HybridTrajectory:
                      if name in jp.pre and jp.pre[name] != jp.post[name]]
             if steps:
                 ax.add_collection(LineCollection(steps, colors=color, linestyles=":", linewidths=0.9))
-        if self.jumps:
+                drawn_steps += len(steps)
+        if drawn_steps:  # jumps that change no drawn state show as mode changes only
             handles.append(plt.Line2D([], [], color="0.3", ls=":", label=f"jump ({len(self.jumps)})"))
         if self.zeno_time is not None:
             handles.append(ax.axvline(self.zeno_time, color="0.2", lw=0.8, ls="--",

@@ -230,7 +230,8 @@ def test_the_plot_names_states_modes_and_jumps_once():
     traj = hybrid.simulate(thermostat.build(), 60.0, dense_output=True)
     ax = _plot(traj)
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert labels == ["mode heating", "mode idle", "x", f"jump ({len(traj.jumps)})"]
+    # x is continuous across the switches: the modes' shading shows them, no jump entry
+    assert labels == ["mode heating", "mode idle", "x"]
     assert ax.get_ylabel() == "x" and ax.get_xlabel() == "t"
     spans = [p for p in ax.patches]
     assert len(spans) == len(traj.jumps) + 1  # one shaded stretch per mode visit
@@ -389,3 +390,34 @@ def test_two_unlabelled_loops_are_not_reported_overlapping():
                              {"mode": "m", "state": {"x": 0.0}})
     report = check_structure(model)
     assert not [f for f in report.findings if f.check == "overlap" and f.outcome == "falsified"]
+
+
+def test_new_user_findings_at_the_command_line(tmp_path):
+    """A new user's test: a plot to .txt, a repeated --x0, a folder as --json, a sweep into a
+    missing folder, negative --max-jumps and --atol 0 are one-line errors before any run; --ties
+    reaches the simulator; a resumed sweep writes the same table; grid values read as typed."""
+    for args, needle in ((["--plot", tmp_path / "p.txt"], "use an image file"),
+                         (["--x0", "x=1", "--x0", "x=2"], "'x' is given twice"),
+                         (["--json", tmp_path], "is a folder"),
+                         (["--max-jumps", "-1"], "max_jumps must be an integer >= 0"),
+                         (["--atol", "0"], "atol must be > 0")):
+        bad = cli("simulate", "thermostat", *args, check=False)
+        assert bad.returncode == 2 and needle in bad.stderr and "Traceback" not in bad.stderr, args
+        assert len(bad.stderr.strip().splitlines()) == 1 and "termination" not in bad.stdout
+    bad = cli("sweep", "thermostat", "--param", "a=1,2", "--out", tmp_path / "missing" / "x", check=False)
+    assert bad.returncode == 2 and "does not exist" in bad.stderr and not (tmp_path / "missing").exists()
+    two_clocks = hybrid.Automaton("clocks", ["c", "d"], {}, [hybrid.Mode("m", {"c": "1", "d": "1"})],
+                                  [hybrid.Transition("m", "m", "c >= 1", reset={"c": "0"}),
+                                   hybrid.Transition("m", "m", "d >= 1", reset={"d": "0"})],
+                                  {"mode": "m", "state": {"c": 0.0, "d": 0.0}})
+    hybrid.dump(two_clocks, tmp_path / "clocks.toml")
+    tie = cli("simulate", tmp_path / "clocks.toml", "--t-final", "2", check=False)
+    assert tie.returncode == 1 and "(guard c >= 1)" in tie.stdout + tie.stderr
+    assert "jumps        4" in cli("simulate", tmp_path / "clocks.toml", "--t-final", "2.5", "--ties",
+                                   "declaration").stdout
+    out = tmp_path / "sw"
+    cli("sweep", "thermostat", "--param", "a=0.05:0.2:4", "--t-final", "50", "--out", out)
+    first = (out / "table.csv").read_text()
+    cli("sweep", "thermostat", "--param", "a=0.05:0.2:4", "--t-final", "50", "--out", out)
+    assert (out / "table.csv").read_text() == first
+    assert [line.split(",")[9] for line in first.splitlines()[1:]] == ["0.05", "0.1", "0.15", "0.2"]

@@ -212,7 +212,7 @@ def test_priorities_and_ties():
                          initial={"mode": "a", "state": {"x": 0.0}})
     assert hybrid.simulate(model(1, 2), 2.0).jumps[0].target == "c"
     assert hybrid.simulate(model(3, 2), 2.0).jumps[0].target == "b"
-    with pytest.raises(SimulationError, match="'to b' and 'to c' are enabled together") as info:
+    with pytest.raises(SimulationError, match=r"'to b' \(guard x >= 1\) and 'to c' \(guard x >= 1\) are enabled together") as info:
         hybrid.simulate(model(0, 0), 2.0)
     assert info.value.t == pytest.approx(1.0) and info.value.mode == "a"
     assert info.value.trajectory.t[-1] == pytest.approx(1.0)

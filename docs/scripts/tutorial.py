@@ -25,7 +25,8 @@ CELLS = [
 
 This page is an executed notebook (`docs/tutorial.ipynb`; `python docs/scripts/tutorial.py`
 runs it again). It declares a bouncing ball, simulates it, plots it, checks it against its closed
-form, sweeps a parameter, proves energy does not grow, and draws its mode graph."""),
+form, sweeps a parameter, proves energy does not grow, draws its mode graph, and composes it
+with a clock."""),
     ("markdown", """## Declare
 
 A hybrid automaton is a value: states, parameters, modes (flow, invariant), transitions
@@ -100,11 +101,18 @@ matplotlib here (`hybrid.draw(ball, "ball.png")` uses Graphviz when it is instal
     ("code", """from hybrid.graph import draw_figure
 
 fig = draw_figure(ball)"""),
-    ("markdown", """## Composing models
+    ("markdown", """## Compose
 
-Parallel composition of automata (synchronised labels, shared variables) is not in the
-language yet; it is planned (issue 14). Until then a composed system is written as one flat
-automaton, as the navigation model is."""),
+`hybrid.compose` puts automata in parallel: transitions sharing a label fire together,
+the others interleave, and each state belongs to the component that flows it. The product is an
+ordinary automaton. Here the ball runs beside a clock that ticks every second."""),
+    ("code", """clock = hybrid.Automaton("clock", ["c"], {}, [hybrid.Mode("wait", {"c": "1"})],
+                         [hybrid.Transition("wait", "wait", "c >= 1", reset={"c": "0"}, label="tick")],
+                         {"mode": "wait", "state": {"c": 0.0}})
+both = hybrid.compose(ball, clock)
+run = hybrid.simulate(both, 3.0, rtol=1e-10, atol=1e-12)
+print([m.name for m in both.modes])
+print([(round(jump.t, 6), jump.label) for jump in run.jumps])"""),
 ]
 
 

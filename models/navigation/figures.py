@@ -54,7 +54,8 @@ def fig4(out: Path) -> dict:
     for ax, (n, seed) in zip(axes, seeds.items()):
         scenario = random_scenario(n, seed)
         draw_run(ax, scenario, run(scenario))
-        ax.set_title(f"seed {seed}, {names[n]} avoidance: " + ax.get_title(), fontsize=9)
+        # two lines: one would be wider than its panel (a new user saw it cut at the left)
+        ax.set_title(f"seed {seed}, {names[n]} avoidance:\n" + ax.get_title(), fontsize=9)
     fig.suptitle("Fig. 4: paths coloured by mode; dashed: the limit-cycle track planned when each obstacle "
                  "is first avoided")
     save_figure(fig, out / "nav_fig4_paths.png", dpi=100)
