@@ -417,3 +417,18 @@ def test_a_certificate_of_no_proof_is_not_verified_and_claims_are_stated_from_th
     assert result.ok  # the weaker claim holds (nothing is left where x > 5 on [0.5, 1]) ...
     assert "where x > 5" in result.conditions[0]["subject"]  # ... and is what the check says it verified
     assert "where x > 5" in str(result)
+
+
+def test_malformed_certificates_are_rejected_not_crashes():
+    """The second review crashed the checker with alpha = inf and a face dimension out of range."""
+    ball, certificate, _ = _proved_ball()
+    bad_alpha = copy.deepcopy(certificate)
+    bad_alpha["conditions"][0]["spec"]["alpha"] = float("inf")
+    assert not check_certificate(ball, bad_alpha).ok
+    bad_face = copy.deepcopy(certificate)
+    leaf = next(leaf for c in bad_face["conditions"] for leaf in c["leaves"] if leaf[1] == "bound")
+    leaf[3] = [[[7, "R"]]]
+    result = check_certificate(ball, bad_face)
+    assert not result.ok and "REJECTED" in str(result)
+    with pytest.raises(hybrid.ModelError, match="alpha must be a finite number"):
+        prove_lyapunov(LIN, "x**2 + y**2", {"x": (-1, 1), "y": (-1, 1)}, alpha=float("inf"))

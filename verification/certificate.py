@@ -75,9 +75,14 @@ def check_certificate(automaton: hybrid.Automaton, certificate: dict, *, precisi
                 continue
             try:
                 problem = build_problem(view, spec).problem
-                problem_text = _check_condition(problem, condition["leaves"])
-            except (hybrid.ModelError, KeyError, TypeError, ValueError) as exc:
+            except (hybrid.ModelError, KeyError, TypeError, ValueError, OverflowError, IndexError) as exc:
                 problem_text = f"cannot rebuild the condition: {exc}"
+            else:
+                try:
+                    problem_text = _check_condition(problem, condition["leaves"])
+                except (KeyError, TypeError, ValueError, OverflowError, IndexError, ZeroDivisionError) as exc:
+                    # a malformed box or face (a review wrote one out of range): rejected, not a crash
+                    problem_text = f"a malformed box in the certificate ({type(exc).__name__}: {exc})"
             entry["status"] = "verified" if problem_text is None else "REJECTED"
             if problem_text:
                 entry["problem"] = problem_text

@@ -177,6 +177,8 @@ def build_problem(view, spec: Mapping[str, Any]) -> Compiled:
         value = view.expression(mode, target)
         if kind == "lyapunov-flow":
             alpha = float(spec.get("alpha", 0.0))
+            if not math.isfinite(alpha):
+                raise hybrid.ModelError(f"{spec.get('subject', 'condition')}: alpha must be a finite number, got {alpha}")
             margin, of_rate = rate + alpha * value, placeholder + alpha * value
         else:
             h = value
