@@ -170,7 +170,7 @@ def test_bad_json_and_extension(tmp_path):
     (tmp_path / "m.json").write_text("{ not json")
     with pytest.raises(ModelError, match="not valid JSON"):
         hybrid.load(tmp_path / "m.json")
-    with pytest.raises(ModelError, match="model files are .toml or .json"):
+    with pytest.raises(ModelError, match="model files are .toml, .json or SpaceEx .xml"):
         hybrid.load(tmp_path / "m.yaml")
     with pytest.raises(ModelError, match="cannot read"):
         hybrid.load(tmp_path / "missing.toml")

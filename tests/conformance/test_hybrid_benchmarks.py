@@ -112,7 +112,7 @@ def test_simultaneous_guards_priority_and_chain(method):
     assert [jp.label for jp in other.jumps] == ["by time"] and other.final_mode == "c"
     assert other.final_state["x"] == pytest.approx(5.0, abs=state_tol(5.0))
 
-    with pytest.raises(hybrid.SimulationError, match="'by state' and 'by time'"):
+    with pytest.raises(hybrid.SimulationError, match=r"'by state' \(guard [^)]*\) and 'by time' \(guard [^)]*\)"):
         hybrid.simulate(simultaneous(0, 0), 3.0, method=method, rtol=RTOL, atol=ATOL)
     tie = hybrid.simulate(simultaneous(0, 0), 3.0, method=method, rtol=RTOL, atol=ATOL, ties="declaration")
     assert [jp.label for jp in tie.jumps] == ["by state", "chain"]
