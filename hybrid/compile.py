@@ -67,6 +67,8 @@ class Analysis:
     param_slices: dict[str, slice]
     modes: dict[str, ModeInfo]
     transitions: list[TransitionInfo]
+    #: parameter arrays used as lookup-table grids (the automaton checks they increase)
+    table_grids: frozenset = frozenset()
 
 
 def analyse(automaton: "Automaton", reverse: bool = False) -> Analysis:
@@ -100,9 +102,10 @@ def analyse(automaton: "Automaton", reverse: bool = False) -> Analysis:
     current = {**state_syms, **discrete_syms}
 
     modes: dict[str, ModeInfo] = {}
+    grids: set[str] = set()  # filled by the parser as it meets interp/interp2
     for number, mode in enumerate(automaton.modes):
         where = f"mode '{mode.name}'"
-        scope = Scope(names=dict(base), arrays=dict(arrays))
+        scope = Scope(names=dict(base), arrays=dict(arrays), grids=grids)
         outputs: dict[str, ca.SX] = {}
         output_arrays: dict[str, list[ca.SX]] = {}
         for oname in _output_order(mode, where):
@@ -151,7 +154,7 @@ def analyse(automaton: "Automaton", reverse: bool = False) -> Analysis:
             count = len(automaton.params[over]) if isinstance(over, str) else int(over)
             indices = list(range(count))
         for k in indices:
-            scope = Scope(names=dict(base), arrays={**arrays, **source.output_arrays})
+            scope = Scope(names=dict(base), arrays={**arrays, **source.output_arrays}, grids=grids)
             scope.names.update(source.outputs)
             label = tr.name if k is None else f"{tr.name}[{k}]"
             if k is not None:
@@ -183,7 +186,8 @@ def analyse(automaton: "Automaton", reverse: bool = False) -> Analysis:
             raise ModelError(f"mode '{info.name}': {len(info.relations)} distinct relations in its guards, invariant "
                              f"and events, more than the {limits.MAX_RELATIONS} a mode may have (hybrid.limits)")
 
-    return Analysis(z, names, len(state_syms), len(discrete_syms), param_slices, modes, transitions)
+    return Analysis(z, names, len(state_syms), len(discrete_syms), param_slices, modes, transitions,
+                    frozenset(grids))
 
 
 def _output_order(mode, where: str) -> list[str]:

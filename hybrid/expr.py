@@ -27,12 +27,12 @@ import ast
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Union
 
 import casadi as ca
 import numpy as np
 
+from . import tables
 from .errors import ModelError
 from .grammar import parse_expression
 from .limits import MAX_EXPRESSION_CHARS, MAX_NUMBER, excerpt, shown
@@ -48,10 +48,8 @@ FUNCTIONS: dict[str, int | None] = {
     "sum": 1, "argmin": 1, "argmax": 1,
     # Lookup tables, linear (CasADi's interpolant): interp(grid, values, x) and
     # interp2(grid_x, grid_y, values, x, y), the grids and values arrays.
-    "interp": 3, "interp2": 5,
+    **tables.ARITY,
 }
-#: The arrays of a lookup table: the leading arguments of interp / interp2.
-TABLE_ARRAYS = {"interp": 2, "interp2": 3}
 REDUCTIONS = frozenset({"min", "max", "sum", "argmin", "argmax"})
 #: Names with a fixed meaning in every expression.
 CONSTANTS: dict[str, float] = {"pi": math.pi}
@@ -222,12 +220,6 @@ def condition_holds(node: "BoolExpr", truth: Sequence[bool]) -> bool:
 # ------------------------------------------------------------------ parsing
 
 
-@lru_cache(maxsize=None)
-def _interpolant(shape: tuple[int, ...]) -> ca.Function:
-    """A linear interpolant on a grid of this shape, its grid and values as inputs."""
-    return ca.interpolant(f"table_{'x'.join(map(str, shape))}", "linear", list(shape), 1)
-
-
 @dataclass
 class Scope:
     """What the names of an expression mean.
@@ -239,6 +231,8 @@ class Scope:
 
     names: Mapping[str, ca.SX]
     arrays: Mapping[str, Sequence[ca.SX]] = field(default_factory=dict)
+    #: the arrays read as lookup-table grids (hybrid.tables), collected while parsing
+    grids: set = field(default_factory=set)
     # Cache so that `h[i]` written many times is one shared SX node.
     _selects: dict[tuple[str, str], ca.SX] = field(default_factory=dict)
 
@@ -395,7 +389,7 @@ class _Parser:
             return self.reduce(node, fname)
         if fname in ("sum", "argmin", "argmax"):
             raise self.fail(node, f"'{fname}' takes one array (a parameter array or an output family)")
-        if fname in TABLE_ARRAYS:
+        if fname in tables.TABLE_ARRAYS:
             return self.table(node, fname)
         arity = FUNCTIONS[fname]
         if arity is None and len(node.args) < 2:
@@ -416,29 +410,22 @@ class _Parser:
         return out
 
     def table(self, node: ast.Call, fname: str) -> ca.SX:
-        """A linear lookup table through CasADi's parametric interpolant: the grids and values
-        are arrays (so with_params changes them), derivatives are exact (piecewise constant),
-        and outside the grid the table extrapolates linearly."""
-        n_arrays = TABLE_ARRAYS[fname]
-        if len(node.args) != FUNCTIONS[fname]:
-            usage = "interp(grid, values, x)" if fname == "interp" else "interp2(grid_x, grid_y, values, x, y)"
-            raise self.fail(node, f"'{fname}' takes {FUNCTIONS[fname]} arguments: {usage}")
-        arrays = []
+        """A lookup table (hybrid.tables): its grids and values must be arrays."""
+        n_arrays = tables.TABLE_ARRAYS[fname]
+        if len(node.args) != tables.ARITY[fname]:
+            raise self.fail(node, f"'{fname}' takes {tables.ARITY[fname]} arguments: {tables.USAGE[fname]}")
+        names = []
         for a in node.args[:n_arrays]:
             if not (isinstance(a, ast.Name) and a.id in self.scope.arrays):
                 raise self.fail(a, f"the grids and values of '{fname}' are parameter arrays")
-            arrays.append(list(self.scope.arrays[a.id]))
-        grids, values = arrays[:-1], arrays[-1]
-        if any(len(g) < 2 for g in grids):
-            raise self.fail(node, f"a grid of '{fname}' needs two or more points")
-        cells = math.prod(len(g) for g in grids)
-        if len(values) != cells:
-            shape = " x ".join(str(len(g)) for g in grids)
-            raise self.fail(node, f"'{fname}' needs {cells} values for its {shape} grid, got {len(values)}"
-                                  + (" (x varies fastest)" if len(grids) == 2 else ""))
-        at = [self.numeric(a) for a in node.args[n_arrays:]]
-        lookup = _interpolant(tuple(len(g) for g in grids))
-        return lookup(ca.vertcat(*at), ca.vertcat(*[v for g in grids for v in g]), ca.vertcat(*values))
+            names.append(a.id)
+        grids = [list(self.scope.arrays[n]) for n in names[:-1]]
+        values = list(self.scope.arrays[names[-1]])
+        problem = tables.shape_problem(fname, grids, values)
+        if problem:
+            raise self.fail(node, problem)
+        self.scope.grids.update(names[:-1])
+        return tables.lookup(grids, values, [self.numeric(a) for a in node.args[n_arrays:]])
 
     def reduce(self, node: ast.Call, fname: str) -> ca.SX:
         """min/max over arrays and numbers; sum, argmin, argmax over one array."""

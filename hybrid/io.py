@@ -80,11 +80,10 @@ def dump_composition(automata, path: str | Path, name: str | None = None) -> Non
     """Write a composition as its components (``load`` gives back the composed automaton)."""
     from .compose import composition_to_dict
 
+    from .campaign import atomic_write
+
     path = Path(path)
-    text = _text(composition_to_dict(*automata, name=name), _format(path))
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    atomic_write(path, _text(composition_to_dict(*automata, name=name), _format(path)))
 
 
 def dump(automaton: Automaton, path: str | Path) -> None:
@@ -95,10 +94,9 @@ def dump(automaton: Automaton, path: str | Path) -> None:
 
         write(automaton, path)
         return
-    text = dumps(automaton, _format(path))
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    from .campaign import atomic_write  # a kill leaves the old file or the new one
+
+    atomic_write(path, dumps(automaton, _format(path)))
 
 
 def fingerprint(automaton: Automaton) -> str:

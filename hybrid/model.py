@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -270,92 +269,14 @@ class Automaton:
         # that differ only in parameter values (with_params, a campaign's scenarios) share it.
         from .compile import analysis_of
         self._cache["analysis"] = analysis_of(self)
-        self._check_table_grids()
-
-    def _texts(self):
-        for m in self.modes:
-            yield from (str(v) for v in m.flow.values())
-            if m.invariant is not None:
-                yield m.invariant
-            yield from (str(v) for v in m.outputs.values())
-        for tr in self.transitions:
-            yield tr.guard
-            yield from (str(v) for v in tr.reset.values())
-
-    def _check_table_grids(self) -> None:
-        """The grids of interp/interp2 tables increase strictly (CasADi's interpolant would
-        answer silently wrong values otherwise)."""
-        import re
-
-        calls = re.compile(r"\binterp(2?)\s*\(\s*([A-Za-z_]\w*)\s*,\s*([A-Za-z_]\w*)")
-        for text in self._texts():
-            if "interp" not in text:
-                continue
-            for two, first, second in calls.findall(text):
-                for grid in ([first, second] if two else [first]):
-                    values = self.params.get(grid)
-                    if isinstance(values, tuple) and any(b <= a for a, b in zip(values, values[1:])):
-                        raise ModelError(f"parameter '{grid}': the grid of a lookup table must increase strictly, "
-                                         f"got {limits.shown(repr(list(values)))}")
+        from .tables import check_grids
+        check_grids(self.params, self._cache["analysis"].table_grids)
 
     # ----------------------------------------------------------- validation
     def _check_initial(self, initial: Mapping[str, Any]) -> FrozenMap:
-        if not isinstance(initial, Mapping) or "mode" not in initial:
-            raise ModelError("initial: expected {'mode': name, 'state': {...}}")
-        if not isinstance(initial["mode"], str):
-            raise ModelError(f"initial.mode: expected a mode name, got {limits.shown(repr(initial['mode']))}")
-        unknown = set(initial) - {"mode", "state", "set"}
-        if unknown:
-            raise ModelError(f"initial: unknown key(s) {sorted(unknown)} (expected 'mode' and 'state')")
-        state = initial.get("state") or {}
-        if not isinstance(state, Mapping):
-            raise ModelError("initial.state: expected a mapping of state -> value")
-        earlier = initial.get("set") or {}  # the boxes of an automaton this one was copied from
-        values, boxes = {}, {}
-        for key, value in state.items():
-            if key not in self.states and key not in self.discrete:
-                raise ModelError(f"initial.state: unknown state '{key}' (states: {', '.join(self.all_states)})")
-            if isinstance(value, (list, tuple)):
-                low, high = self._initial_box(key, value)
-                boxes[key] = (low, high)
-                values[key] = low + (high - low) / 2
-                continue
-            if value is None or isinstance(value, (bool, str)):
-                raise ModelError(f"initial.state '{key}': expected a number, got {value!r}")
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ModelError(f"initial.state '{key}': expected a number, got {value!r}") from None
-            if not math.isfinite(number):
-                raise ModelError(f"initial.state '{key}': value {number} is not finite")
-            if key in self.discrete and number != int(number):
-                raise ModelError(f"initial.state '{key}': discrete state needs an integer, got {number}")
-            values[key] = int(number) if key in self.discrete else number
-            box = earlier.get(key)
-            if box is not None and box[0] + (box[1] - box[0]) / 2 == number:
-                boxes[key] = tuple(box)  # still the centre of its box: the set is kept
-        missing = [s for s in self.all_states if s not in values]
-        if missing:
-            raise ModelError(f"initial.state: no value for {', '.join(missing)}")
-        out = {"mode": initial["mode"], "state": FrozenMap({s: values[s] for s in self.all_states})}
-        if boxes:
-            out["set"] = FrozenMap({s: boxes[s] for s in self.all_states if s in boxes})
-        return FrozenMap(out)
+        from .initial import check_initial
 
-    def _initial_box(self, key: str, value) -> tuple[float, float]:
-        """An initial range [low, high] of a continuous state (the initial *set* is the box)."""
-        if key in self.discrete:
-            raise ModelError(f"initial.state '{key}': a discrete state starts at one integer, not a range")
-        if len(value) != 2 or any(v is None or isinstance(v, (bool, str, list, tuple, Mapping)) for v in value):
-            raise ModelError(f"initial.state '{key}': a range is [low, high], got {limits.shown(repr(value))}")
-        try:
-            low, high = float(value[0]), float(value[1])
-        except (TypeError, ValueError):
-            raise ModelError(f"initial.state '{key}': a range is [low, high] of numbers, got "
-                             f"{limits.shown(repr(value))}") from None
-        if not (math.isfinite(low) and math.isfinite(high)) or low > high:
-            raise ModelError(f"initial.state '{key}': the range [{low}, {high}] must be finite with low <= high")
-        return low, high
+        return check_initial(self, initial)
 
     @property
     def initial_set(self) -> dict[str, tuple[float, float]]:

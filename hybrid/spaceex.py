@@ -370,11 +370,13 @@ def write(automaton: Automaton, path: str | Path) -> None:
         ET.SubElement(bind, "map", {"key": p}).text = repr(float(v))
     ET.indent(root)
     text = ET.tostring(root, encoding="unicode", xml_declaration=False)
-    path.write_text('<?xml version="1.0" encoding="UTF-8"?>\n' + text + "\n", encoding="utf-8")
+    from .campaign import atomic_write
+
+    atomic_write(path, '<?xml version="1.0" encoding="UTF-8"?>\n' + text + "\n")
     boxes = a.initial_set
     atoms = []
     for s in states:
         low, high = boxes[s]
         atoms += [f"{s} == {low!r}"] if low == high else [f"{s} >= {low!r}", f"{s} <= {high!r}"]
     atoms.append(f"loc({a.name}) == {a.initial['mode']}")
-    path.with_suffix(".cfg").write_text(f'system = "system"\ninitially = "{" & ".join(atoms)}"\n', encoding="utf-8")
+    atomic_write(path.with_suffix(".cfg"), f'system = "system"\ninitially = "{" & ".join(atoms)}"\n')

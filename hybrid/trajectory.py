@@ -123,14 +123,20 @@ class HybridTrajectory:
 
     @property
     def final_state(self) -> dict[str, float]:
-        return self._typed(self.x[-1])
+        return self._typed(dict(zip(self.state_names, map(float, self.x[-1]))))
 
-    def _typed(self, row) -> dict[str, float]:
-        """A sample as {state: value}, discrete states as ints."""
-        return {n: (int(round(v)) if n in self.discrete_names else float(v)) for n, v in zip(self.state_names, row)}
-
-    def _typed_dict(self, values: dict) -> dict:
+    def _typed(self, values: dict) -> dict:
+        """{state: value} with the discrete states as ints."""
         return {n: (int(round(v)) if n in self.discrete_names else v) for n, v in values.items()}
+
+    def _rows(self) -> list[list]:
+        """The samples as lists, the discrete states' columns as ints (JSON and CSV)."""
+        columns = [self.state_names.index(n) for n in self.discrete_names]
+        rows = self.x.tolist()
+        for row in rows:
+            for c in columns:
+                row[c] = int(round(row[c]))
+        return rows
 
     @property
     def final_mode(self) -> str:
@@ -231,20 +237,16 @@ class HybridTrajectory:
         """Plain data for JSON: samples (discrete states as integers), the modes' outputs
         (``outputs``: which; default all; None where a sample's mode lacks one), jumps and
         termination."""
-        columns = [self.state_names.index(n) for n in self.discrete_names]
-        rows = self.x.tolist()
-        for row in rows:
-            for c in columns:
-                row[c] = int(round(row[c]))
+        rows = self._rows()
         names = self.output_names if outputs is None else list(outputs)
         return {"automaton": self.automaton_name, "termination": self.termination, "message": self.message,
                 "zeno_time": self.zeno_time, "stats": dict(self.stats), "states": list(self.state_names),
                 "discrete": list(self.discrete_names),
                 "t": self.t.tolist(), "j": self.j.tolist(), "mode": self.mode.tolist(), "x": rows,
                 "outputs": {n: [None if v != v else float(v) for v in self.output(n)] for n in names},
-                "jumps": [dict(asdict(jp), pre=self._typed_dict(jp.pre), post=self._typed_dict(jp.post))
+                "jumps": [dict(asdict(jp), pre=self._typed(jp.pre), post=self._typed(jp.post))
                           for jp in self.jumps],
-                "events": [dict(asdict(ev), state=self._typed_dict(ev.state)) for ev in self.events]}
+                "events": [dict(asdict(ev), state=self._typed(ev.state)) for ev in self.events]}
 
     def to_csv(self, path: str | Path, outputs: list[str] | None = None) -> None:
         """Write the samples as CSV: t, j, mode, the states (discrete ones as integers),
@@ -254,12 +256,11 @@ class HybridTrajectory:
 
         names = self.output_names if outputs is None else list(outputs)
         values = [self.output(n) for n in names]
-        discrete = {self.state_names.index(n) for n in self.discrete_names}
         with open(path, "w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)
             writer.writerow(["t", "j", "mode", *self.state_names, *names])
-            for k in range(len(self.t)):
-                states = [int(round(v)) if c in discrete else repr(float(v)) for c, v in enumerate(self.x[k])]
+            for k, row in enumerate(self._rows()):
+                states = [repr(v) if isinstance(v, float) else v for v in row]
                 outs = ["" if v[k] != v[k] else repr(float(v[k])) for v in values]
                 writer.writerow([repr(float(self.t[k])), int(self.j[k]), self.mode[k], *states, *outs])
 

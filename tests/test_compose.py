@@ -3,7 +3,6 @@ forms where there are), synchronisation by shared labels, ownership clashes, laz
 and model files."""
 
 import math
-import time
 
 import pytest
 
@@ -92,10 +91,8 @@ def test_the_product_builds_only_reachable_modes():
     refused at that count, without enumerating the rest."""
     from hybrid import limits
 
-    start = time.perf_counter()
     lockstep = hybrid.compose(*[_cycle(k, "step", "S >= 1" if k == 0 else "True") for k in range(10)])
-    assert len(lockstep.modes) == 3 and len(lockstep.transitions) == 3
-    assert time.perf_counter() - start < 30  # a bound against enumerating 59,049 tuples, not a timing
+    assert len(lockstep.modes) == 3 and len(lockstep.transitions) == 3  # (timings: benchmarks/compose.py)
     traj = hybrid.simulate(lockstep, 3.5)
     assert [round(jp.t, 9) for jp in traj.jumps] == [1.0, 2.0, 3.0]
     assert traj.final_mode == "|".join(["m0"] * 10)

@@ -101,17 +101,22 @@ def test_tolerances_jacobian_and_max_jumps_reach_the_solver():
 
 
 def test_every_option_shows_its_default():
-    from hybrid.cli import Formatter, parser
+    """In each command's rendered help, the text of every option that has a default names it."""
+    from hybrid.cli import parser
 
     (sub,) = [a for a in parser()._actions if a.dest == "command"]
     for name, command in sub.choices.items():
-        formatter = Formatter(prog=name)
+        text = command.format_help()
         for action in command._actions:
-            if action.option_strings and action.default not in (None, False, [], "==SUPPRESS=="):
-                assert "default" in formatter._get_help_string(action), (name, action.option_strings)
-        assert "examples:" in command.format_help()
-    text = cli("simulate", "--help").stdout
-    assert "(default: 1e-08)" in text and "(default: LSODA)" in text and "--x0 NAME=VALUE" in text
+            unset = action.default is None or action.default is False or action.default == []
+            if not action.option_strings or unset or action.default == "==SUPPRESS==":
+                continue
+            formatter = command._get_formatter()  # the command's own formatter, as --help renders it
+            formatter.add_argument(action)
+            own = " ".join(formatter.format_help().split())
+            shown = {str(action.default)} | ({f"{action.default:g}"} if isinstance(action.default, float) else set())
+            assert "default" in own and any(v in own for v in shown), (name, own)
+        assert "examples:" in text
 
 
 def test_outputs_go_to_the_folder_checked_before_the_run():

@@ -423,14 +423,3 @@ def poly_enclosure(terms, lower, upper) -> tuple[float, float]:
                     return NAN, NAN
         total_lo, total_hi = _add(total_lo, total_hi, t_lo, t_hi)
     return total_lo, total_hi
-
-
-def derivative(poly: dict, d: int) -> dict:
-    """The exact partial derivative of a polynomial in input ``d``."""
-    out = {}
-    for k, c in poly.items():
-        if k[d]:
-            nk = list(k)
-            nk[d] -= 1
-            out[tuple(nk)] = c * k[d]
-    return out

@@ -32,11 +32,10 @@ import hybrid
 from hybrid.expr import And, Const, IfElse, Not, Or, Relation, condition_holds, relations
 
 from .boxes import Problem, SearchResult, search_parallel
-from .lyapunov import lie_derivative
 from .report import Finding, Report
-from .intervals import derivative, polynomial_terms
+from .intervals import polynomial_terms
 from .derivatives import TapeBuilder, jacobian_tape, to_casadi
-from .tape import Tape, TapeError, compile_tape, polynomial
+from .tape import Tape, TapeError, compile_tape, derivative, polynomial
 
 CERTIFICATE_FORMAT = "hybrid-proof-certificate"
 CERTIFICATE_VERSION = 1
@@ -99,14 +98,6 @@ def _fixed(view, names: Sequence[str]) -> dict[str, float]:
     return fixed
 
 
-def _numeric(view, expr: ca.SX, fixed: Mapping[str, float]) -> ca.SX:
-    expr = view.numeric(expr)
-    if fixed:
-        syms = ca.vertcat(*[view.symbols[n] for n in fixed])
-        expr = ca.substitute(expr, syms, ca.DM([fixed[n] for n in fixed]))
-    return expr
-
-
 @dataclass
 class Compiled:
     """A condition compiled: the problem for the search, the box symbols, and CasADi
@@ -158,7 +149,7 @@ class _TapeWriter:
 
 def build_problem(view, spec: Mapping[str, Any]) -> Compiled:
     """A condition's spec (what a certificate records) -> the problem to certify, with its
-    SX margin, box symbols and domain relations.  This, :mod:`verification.tape` and
+    box symbols and float-evaluable margin and domain.  This, :mod:`verification.tape` and
     :mod:`verification.derivatives` are all the search and the checker share."""
     names, lower, upper = _region(view, spec["region"])
     fixed = _fixed(view, names)
@@ -173,27 +164,26 @@ def build_problem(view, spec: Mapping[str, Any]) -> Compiled:
     if kind in ("lyapunov-flow", "invariant-flow"):
         mode = spec["mode"]
         target = spec.get("V") if kind == "lyapunov-flow" else spec["h"]
-        rate = lie_derivative(view.automaton, mode, target)
         value = view.expression(mode, target)
         if kind == "lyapunov-flow":
             alpha = float(spec.get("alpha", 0.0))
             if not math.isfinite(alpha):
                 raise hybrid.ModelError(f"{spec.get('subject', 'condition')}: alpha must be a finite number, got {alpha}")
-            margin, of_rate = rate + alpha * value, placeholder + alpha * value
+            of_rate = placeholder + alpha * value
         else:
             h = value
             delta = float(spec.get("delta", 0.0))
             style = spec["style"]
             if style == "sublevel":
-                margin, of_rate = rate, placeholder
+                of_rate = placeholder
                 domain_parts.append(view.condition(mode, f"({target}) == 0" if delta == 0.0 else
                                                    f"({target}) >= 0 and ({target}) <= {delta!r}"))
             elif style == "level":
                 bound = float(spec.get("rate", delta))
-                margin, of_rate = ca.fabs(rate) - bound, ca.fabs(placeholder) - bound
+                of_rate = ca.fabs(placeholder) - bound
                 domain_parts.append(view.condition(mode, f"abs({target}) <= {delta!r}"))
             else:  # attractive
-                margin, of_rate = h * rate, h * placeholder
+                of_rate = h * placeholder
                 domain_parts.append(view.condition(mode, f"abs({target}) >= {delta!r} and "
                                                    f"abs({target}) <= {float(spec['band'])!r}"))
             invariant = view.invariant(mode)
@@ -208,28 +198,21 @@ def build_problem(view, spec: Mapping[str, Any]) -> Compiled:
         target = spec.get("V") if kind == "lyapunov-jump" else spec["h"]
         before = view.expression(tr.source, target)
         after_of_state = view.expression(tr.target, target)
-        after = ca.substitute(after_of_state, ca.vertcat(*[view.symbols[s] for s in states]),
-                              ca.vertcat(*[tr.reset[s] for s in states]))
         domain_parts.append(tr.guard)
         if kind == "lyapunov-jump":
-            margin, of_after = after - before, placeholder - before
+            of_after = placeholder - before
         else:
             delta = float(spec.get("delta", 0.0))
             if spec["style"] == "sublevel":
-                margin, of_after = after, placeholder
+                of_after = placeholder
                 domain_parts.append(view.condition(tr.source, f"({target}) <= 0"))
             else:
-                margin, of_after = ca.fabs(after) - delta, ca.fabs(placeholder) - delta
+                of_after = ca.fabs(placeholder) - delta
                 domain_parts.append(view.condition(tr.source, f"abs({target}) <= {delta!r}"))
         reset = writer.inline([tr.reset[s] for s in states])
         after_args = [writer.args[0]] + reset + writer.args[1 + len(states):]
         after_register = writer.inline([after_of_state], args=after_args)[0]
         margin_register = writer.inline([of_after], [placeholder], [after_register])[0]
-    margin = _numeric(view, margin, fixed)
-    free = {str(s) for s in ca.symvar(margin)} - set(names)
-    if free:
-        raise hybrid.ModelError(f"{spec['subject']}: the condition depends on {', '.join(sorted(free))}, "
-                                "which the region does not give")
     margin_tape = writer.finish([margin_register])
     domain = _conjunction(domain_parts)
     tree, domain_tape = None, None

@@ -172,3 +172,15 @@ def _poly_mul(p: dict, q: dict) -> dict | None:
             k = tuple(i + j for i, j in zip(kp, kq))
             out[k] = out.get(k, 0) + vp * vq
     return {k: v for k, v in out.items() if v != 0}
+
+
+def derivative(poly: dict, d: int) -> dict:
+    """The exact partial derivative in input ``d`` of a polynomial from :func:`polynomial`
+    (rational coefficients: the search and the checker both use it, as they use the tape)."""
+    out = {}
+    for k, c in poly.items():
+        if k[d]:
+            nk = list(k)
+            nk[d] -= 1
+            out[tuple(nk)] = c * k[d]
+    return out
