@@ -74,6 +74,8 @@ def _check_outputs(args: argparse.Namespace, flags: tuple[str, ...]) -> None:
 
 
 def _simulate_options(args: argparse.Namespace) -> dict:
+    if args.method is None:
+        args.method = "RK45" if args.backend == "compiled" else "LSODA"
     options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps,
                "jacobian": args.jacobian, "ties": args.ties, "policy": _parse_policy(args.policy),
                "backend": args.backend}
@@ -147,7 +149,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if options["dense_output"]:
         print(f"dense output kept for {traj.flow_intervals} flow intervals")
     stats = traj.stats
-    print(f"solver       {args.method}: {stats['steps']} steps, {stats['nfev']} flow evaluations, "
+    stepper = f"{args.method} (compiled)" if args.backend == "compiled" else args.method
+    print(f"solver       {stepper}: {stats['steps']} steps, {stats['nfev']} flow evaluations, "
           f"{stats['njev']} Jacobians ({stats.get('exact_jacobians', 0)} exact), {stats['nlu']} LU decompositions")
     if args.json:
         Path(args.json).write_text(json.dumps(traj.to_dict()) + "\n")
@@ -241,7 +244,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         raise hybrid.ModelError("give --workers or --scheduler, not both")
     rows = campaign(args.runs, args.obstacles, args.seed, args.workers, not args.no_safety, args.t_final,
                     out=args.out, scheduler=args.scheduler, moving=args.moving, compare=args.compare,
-                    force=args.force, rules=args.rules)
+                    force=args.force, rules=args.rules, backend=args.backend)
     print(write_study(rows, args.out, {"runs": args.runs, "obstacles": args.obstacles, "seed": args.seed,
                                        "safety": not args.no_safety, "moving": args.moving, "compare": args.compare,
                                        "rules": args.rules},
@@ -367,7 +370,9 @@ class Formatter(argparse.RawDescriptionHelpFormatter):
 
 
 def _solver_flags(sub: argparse.ArgumentParser) -> None:
-    sub.add_argument("--method", default="LSODA", help="scipy stepper (LSODA, RK45, DOP853, Radau, BDF, RK23)")
+    sub.add_argument("--method", default=None,
+                     help="scipy stepper (LSODA, RK45, DOP853, Radau, BDF, RK23; default LSODA, RK45 with "
+                          "--backend compiled)")
     sub.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance of the stepper")
     sub.add_argument("--atol", type=float, default=1e-10, help="absolute tolerance of the stepper")
     sub.add_argument("--max-step", type=float, default=None, help="largest step (default: no limit)")
@@ -376,9 +381,10 @@ def _solver_flags(sub: argparse.ArgumentParser) -> None:
                      help="the flow's Jacobian for implicit steppers: CasADi's exact one or scipy's approximation")
     sub.add_argument("--ties", choices=["error", "declaration"], default="error",
                      help="two transitions enabled together with equal priority: an error, or the first declared")
-    sub.add_argument("--backend", choices=["vm", "c"], default="vm",
-                     help="the per-step functions on CasADi's virtual machine, or compiled to C by the system's "
-                          "compiler (the same results; cached in $HYBRID_CACHE)")
+    sub.add_argument("--backend", choices=["vm", "c", "compiled"], default="vm",
+                     help="vm: the per-step functions on CasADi's virtual machine; c: compiled to C by the "
+                          "system's compiler (the same results; cached in $HYBRID_CACHE); compiled: the flows "
+                          "stepped in C too (Dormand-Prince 5(4), scipy's RK45 rules; several times faster)")
     sub.add_argument("--policy", default="urgent", metavar="urgent|lazy|SEED",
                      help="when non-urgent transitions fire: as soon as enabled, only when the invariant forces "
                           "it, or at seeded random times")
@@ -422,6 +428,9 @@ def parser() -> argparse.ArgumentParser:
                       help="start afresh in an output directory started with other parameters")
     camp.add_argument("--rules", choices=["safe", "paper"], default="safe",
                       help="safe: avoid the nearest influence ellipse (default); paper: the spec's nearest centre")
+    camp.add_argument("--backend", choices=["vm", "compiled"], default="vm",
+                      help="vm: scipy's LSODA on CasADi's virtual machine (default, the shipped studies); compiled: "
+                           "Dormand-Prince 5(4) stepped in C (several times faster; a folder keeps one backend)")
     camp.set_defaults(run=cmd_campaign)
 
     figs = sub.add_parser("figures", help="regenerate every figure of the docs",

@@ -283,6 +283,10 @@ def parameter_vector(automaton: "Automaton", analysis: Analysis, overrides: dict
     return np.asarray(out, dtype=float)
 
 
+#: Points of the in-step scan at simulate's default event_samples (4 interior points and the ends).
+DEFAULT_SCAN_POINTS = 6
+
+
 class Compiled:
     """CasADi Functions of an automaton, built once and cached on it."""
 
@@ -306,7 +310,8 @@ class Compiled:
         self._jacobians: dict[str, ca.Function] = {}
         self.outputs: dict[str, ca.Function] = {}
         n_c = analysis.n_continuous
-        moving = ca.vertcat(z[0], z[1:1 + n_c])
+        # (z[1:1] of a 1 x 1 z is not empty in CasADi: a model without continuous states has time alone)
+        moving = ca.vertcat(z[0], z[1:1 + n_c]) if n_c else z[0]
         tols = ca.SX.sym("tols", 3)  # event_tol, rtol, atol
         for name, info in analysis.modes.items():
             self.flow[name] = ca.Function(f"flow_{info.number}", [z], [ca.cse(info.flow)])
@@ -367,10 +372,18 @@ class Compiled:
             from .native import native
 
             kinds = ("flow", "step_check", "relation_state", "step_state", "relation_values", "conditions")
-            functions = {f"{kind}:{mode}": getattr(self, kind)[mode] for kind in kinds for mode in self.flow}
-            built = native(functions)
+            functions = {f"{kind}:{mode}": densified(getattr(self, kind)[mode]) for kind in kinds for mode in self.flow}
+            # The scan on the default number of points (simulate's event_samples = 4), in the modes
+            # of few relations: a 10-obstacle navigation model's scans took 2 minutes to compile
+            # (12 s without them), for a few per cent of its run.
+            points = DEFAULT_SCAN_POINTS
+            functions.update({f"step_scan:{mode}": densified(self.step_scan(mode, points)) for mode in self.flow
+                              if 0 < len(self.analysis.modes[mode].relations) <= crossing.SPLIT_RELATIONS})
+            built, library, symbols = native(functions)
             self._native = NativeView(self, {kind: {mode: built[f"{kind}:{mode}"] for mode in self.flow}
-                                             for kind in kinds})
+                                             for kind in kinds}, library, symbols)
+            self._native.scans = {(mode, points): built[f"step_scan:{mode}"] for mode in self.flow
+                                  if f"step_scan:{mode}" in built}
         return self._native
 
     def reset(self, number: int) -> ca.Function:
@@ -410,13 +423,19 @@ class NativeView:
     """A :class:`Compiled` whose per-step functions are machine code; everything else (the
     scans, resets and Jacobians built on first use) is the Compiled's own."""
 
-    def __init__(self, comp: Compiled, functions: dict[str, dict[str, ca.Function]]) -> None:
+    def __init__(self, comp: Compiled, functions: dict[str, dict[str, ca.Function]], library, symbols) -> None:
         self._comp = comp
+        # the library file and each function's symbol in it ("kind:mode"), for hybrid.stepper
+        self.library, self.symbols = library, symbols
         for kind, by_mode in functions.items():
             setattr(self, kind, by_mode)
 
     def __getattr__(self, name: str):
         return getattr(self._comp, name)
+
+    def step_scan(self, mode: str, points: int) -> ca.Function:
+        """The compiled scan on the default number of points, else the Compiled's own."""
+        return self.scans.get((mode, points)) or self._comp.step_scan(mode, points)
 
 
 def relation_index(info: ModeInfo) -> dict[int, int]:
@@ -575,6 +594,7 @@ class Evaluator:
     """
 
     def __init__(self, function: ca.Function, *inputs: np.ndarray) -> None:
+        function = densified(function)
         self.results = []
         for k in range(function.n_out()):
             rows, cols = function.size_out(k)
@@ -589,3 +609,14 @@ class Evaluator:
     def __call__(self) -> np.ndarray:
         self._eval()
         return self.out
+
+
+def densified(function: ca.Function) -> ca.Function:
+    """The function with every output dense.  A buffer call writes an output's nonzeros one
+    after the other, so an output with a structural zero (a model without continuous states
+    gave the step check one) would land shifted in its numpy array: its later entries in the
+    wrong places (found writing the compiled path's tests: a step read as "direct")."""
+    if all(function.sparsity_out(k).is_dense() for k in range(function.n_out())):
+        return function
+    inputs = function.mx_in()
+    return ca.Function(function.name(), inputs, [ca.densify(out) for out in function.call(inputs)])

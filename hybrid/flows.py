@@ -90,26 +90,21 @@ class Flows:
             options["jac"] = jac
         return rhs, options
 
-    def flow(self, rt: ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None, start: np.ndarray):
-        """Integrate from (t, x) until a guard becomes enabled, the invariant
-        would be left, a terminal event occurs, or t_final; ``start`` holds the
-        relation state at (t, x).  Returns (t, x, disarmed, stop, enabled)."""
-        nc, nd, z = self.nc, self.nd, self.z
+    def start_flow(self, rt: ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None) -> tuple:
+        """What every flow does first: the flow's rate at its start (a non-finite one is an
+        error), its segment, and a flow a few ulps long done at once.  Returns (segment, y0,
+        discrete, early), early being the flow's outcome when it is already over."""
+        nc = self.nc
         self.load(t, x)
         discrete = x[nc:].copy()
-        flow_eval = rt.flow
         if rt.driver is None:
             rt.driver = self.driver(rt)
-        rhs = rt.driver[0]
-
         y0 = x[:nc].copy()
         if nc == 0:
             # A purely discrete automaton: integrate a dummy zero state so that time still flows.
-            rhs_used = lambda time, y: np.zeros(1)  # noqa: E731
-            y0 = np.zeros(1)
+            y0 = d0 = np.zeros(1)
         else:
-            rhs_used = rhs
-            d0 = rhs(t, y0)
+            d0 = rt.driver[0](t, y0)
             if not finite(d0):
                 self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
         segment = Segment(j, self.mode, t, t, [t], [], discrete)
@@ -123,7 +118,21 @@ class Flows:
             x_end = np.concatenate([y_end, discrete])
             segment.t_end = self.horizon
             self.rec.add(self.horizon, j, self.mode, x_end)
-            return self.horizon, x_end, disarmed, "t_final", None
+            return segment, y0, discrete, (self.horizon, x_end, disarmed, "t_final", None)
+        self.start_rate = d0
+        return segment, y0, discrete, None
+
+    def flow(self, rt: ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None, start: np.ndarray):
+        """Integrate from (t, x) until a guard becomes enabled, the invariant
+        would be left, a terminal event occurs, or t_final; ``start`` holds the
+        relation state at (t, x).  Returns (t, x, disarmed, stop, enabled)."""
+        nc, nd, z = self.nc, self.nd, self.z
+        segment, y0, discrete, early = self.start_flow(rt, t, x, j, disarmed)
+        if early is not None:
+            return early
+        flow_eval = rt.flow
+        rhs = rt.driver[0]
+        rhs_used = rhs if nc else (lambda time, y: np.zeros(1))  # noqa: E731
         options = self.solver_options(rt, t)
         self.fold_counts()
         try:
@@ -141,8 +150,7 @@ class Flows:
         t_prev, y_prev = t, y0[:nc].copy()
         stalled = crawling = 0
         budgets = self.max_steps is not None or self.time_limit is not None
-        crawl = min(max(CRAWL_FRACTION * (self.tf - self.t0), 64.0 * EPS * max(abs(self.t0), abs(self.tf))),
-                    self.options["max_step"])
+        crawl = self.crawl_length()
         keep_dense, t_eval, mode = self.dense_output, self.t_eval, self.mode
         record_t, record_j, record_mode, record_x = self.rec.t.append, self.rec.j.append, self.rec.mode.append, self.rec.x.append
         while True:
@@ -179,57 +187,14 @@ class Flows:
             if t_new - t_prev < crawl and solver.status == "running":
                 crawling += 1
                 if crawling >= CRAWL_STEPS:
-                    raise self.fail(f"the ODE solver crawls in mode '{self.mode}': {CRAWL_STEPS} steps in a row "
-                                    f"shorter than {crawl:.3g} (last {t_new - t_prev:.3g}): it would need over a billion steps; the "
-                                    f"solution may be escaping to infinity or the problem be stiff for "
-                                    f"{self.method.__name__}", t_new, np.concatenate([y_new, discrete]))
+                    raise self.fail(self.crawl_message(t_new - t_prev, self.method.__name__), t_new,
+                                    np.concatenate([y_new, discrete]))
             else:
                 crawling = 0
-            dense = None
-            if m:
-                z[0] = t_new
-                z[1:1 + nc] = y_new
-                rt.check()
-                current, status = rt.check.results
-                if not (math.isfinite(status[1]) or (finite(current) and finite(y_new))):
-                    if not finite(y_new):
-                        raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new,
-                                        np.concatenate([y_new, discrete]))
-                    self.not_finite_relations(rt, t_new, y_new, current, discrete)
-                flagged = False
-                if status[0]:
-                    # In two tiers the cheap check flagged the step and the whole test may clear it.
-                    flagged, direct, uncertain = rt.flagged() if rt.two_tier else (True, status[2] != 0.0,
-                                                                                   status[3] != 0.0)
-                if flagged:
-                    dense = solver.dense_output()
-                    if direct:
-                        counts["direct_steps"] += 1
-                        event = self.scanner.direct(rt, dense, t_prev, y_prev, t_new, y_new, rt.prev[4:],
-                                                    current, discrete, disarmed)
-                    else:
-                        counts["scanned_steps"] += 1
-                        event = self.scanner.step(rt, dense, t_prev, y_prev, t_new, y_new, discrete,
-                                                  disarmed, resolved=not uncertain)
-                    t_event, y_event, disarmed, stop, enabled = event
-                    if stop is not None:
-                        x_event = np.concatenate([y_event, discrete])
-                        if t_eval is not None:
-                            # the requested times of this step before the event (found by a new user:
-                            # they were lost, the step returning before record_flow)
-                            self.record_requested(t_prev, t_event, dense, j, discrete, closed=False)
-                        self.finish_segment(segment, dense, t_event)
-                        self.rec.add(t_event, j, self.mode, x_event)
-                        return t_event, x_event, disarmed, stop, enabled
-                else:
-                    if disarmed is not None:
-                        disarmed = rt.still_held(disarmed, rt.truth(t_new, current))
-                    if rt.events:
-                        self.track_events(rt, current)
-                rt.prev[0] = t_new
-                rt.prev[4:] = current
-            elif not finite(y_new):
-                raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
+            outcome, disarmed, dense = self.examine(rt, segment, t_prev, y_prev, t_new, y_new, discrete, disarmed,
+                                                    solver.dense_output, j)
+            if outcome is not None:
+                return outcome
             if keep_dense or t_eval is not None:
                 dense = dense or solver.dense_output()
                 self.finish_segment(segment, dense, t_new)
@@ -250,6 +215,72 @@ class Flows:
             if solver.status == "finished" or t_new >= self.horizon:
                 x_end = np.concatenate([y_new, discrete])
                 return t_new, x_end, disarmed, "t_final", None
+
+    def examine(self, rt: ModeRuntime, segment: Segment, t_prev: float, y_prev: np.ndarray, t_new: float,
+                y_new: np.ndarray, discrete: np.ndarray, disarmed: int | None, dense_of, j: int,
+                checked: bool = False) -> tuple:
+        """One accepted step from (t_prev, y_prev) to (t_new, y_new): the per-step check (already
+        evaluated into ``rt.check.results`` when ``checked``), and on a flagged step the scanner
+        on the step's dense output (``dense_of()``).  Returns (outcome, disarmed, dense):
+        outcome is what :meth:`flow` returns when the step ends the flow, else None."""
+        nc, z = self.nc, self.z
+        dense = None
+        if rt.m:
+            if not checked:
+                z[0] = t_new
+                z[1:1 + nc] = y_new
+                rt.check()
+            current, status = rt.check.results
+            if not (math.isfinite(status[1]) or (finite(current) and finite(y_new))):
+                if not finite(y_new):
+                    raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new,
+                                    np.concatenate([y_new, discrete]))
+                self.not_finite_relations(rt, t_new, y_new, current, discrete)
+            flagged = False
+            if status[0]:
+                # In two tiers the cheap check flagged the step and the whole test may clear it.
+                flagged, direct, uncertain = rt.flagged() if rt.two_tier else (True, status[2] != 0.0,
+                                                                               status[3] != 0.0)
+            if flagged:
+                dense = dense_of()
+                if direct:
+                    self.counts["direct_steps"] += 1
+                    event = self.scanner.direct(rt, dense, t_prev, y_prev, t_new, y_new, rt.prev[4:],
+                                                current, discrete, disarmed)
+                else:
+                    self.counts["scanned_steps"] += 1
+                    event = self.scanner.step(rt, dense, t_prev, y_prev, t_new, y_new, discrete,
+                                              disarmed, resolved=not uncertain)
+                t_event, y_event, disarmed, stop, enabled = event
+                if stop is not None:
+                    x_event = np.concatenate([y_event, discrete])
+                    if self.t_eval is not None:
+                        # the requested times of this step before the event (found by a new user:
+                        # they were lost, the step returning before record_flow)
+                        self.record_requested(t_prev, t_event, dense, j, discrete, closed=False)
+                    self.finish_segment(segment, dense, t_event)
+                    self.rec.add(t_event, j, self.mode, x_event)
+                    return (t_event, x_event, disarmed, stop, enabled), disarmed, dense
+            else:
+                if disarmed is not None:
+                    disarmed = rt.still_held(disarmed, rt.truth(t_new, current))
+                if rt.events:
+                    self.track_events(rt, current)
+            rt.prev[0] = t_new
+            rt.prev[4:] = current
+        elif not finite(y_new):
+            raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
+        return None, disarmed, dense
+
+    def crawl_length(self) -> float:
+        """A step shorter than this is crawling (CRAWL_FRACTION)."""
+        return min(max(CRAWL_FRACTION * (self.tf - self.t0), 64.0 * EPS * max(abs(self.t0), abs(self.tf))),
+                   self.options["max_step"])
+
+    def crawl_message(self, last: float, stepper: str) -> str:
+        return (f"the ODE solver crawls in mode '{self.mode}': {CRAWL_STEPS} steps in a row shorter than "
+                f"{self.crawl_length():.3g} (last {last:.3g}): it would need over a billion steps; the solution may "
+                f"be escaping to infinity or the problem be stiff for {stepper}")
 
     def watch(self, t_prev: float, t_new: float, y_new: np.ndarray, discrete: np.ndarray, solver) -> None:
         """The step and wall-clock budgets (max_steps, time_limit)."""

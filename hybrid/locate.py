@@ -248,6 +248,8 @@ class Scanner:
         found: dict[int, float] = {}
         g_a, g_b = R_a[:m], R_b[:m]
         signs = run.event_signs(rt)
+        # On the compiled path the root finder runs in C on the step's dense output (hybrid.stepper).
+        stepper = rt.stepper if run.backend == "compiled" else None
         xtol = max(2.0 * EPS * max(abs(t_a), abs(t_b)), TINY)
         for k in np.nonzero(changed)[0]:
             k = int(k)
@@ -281,7 +283,9 @@ class Scanner:
             def f_value(time: float, k=k) -> float:
                 return value(time)[k]
 
-            root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS)
+            root = None if stepper is None else stepper.root(k, t_a, t_b, float(g_a[k]), float(g_b[k]), xtol, 4 * EPS)
+            if root is None:
+                root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS)
             root = far_side(f, root, t_b, side_b)
             root = first_far(f, root, max(t_a, root - xtol - 8.0 * EPS * abs(root)), side_b)
             crossings.append((root, k, side_b))

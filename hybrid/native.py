@@ -49,13 +49,20 @@ def compiler() -> str:
     return os.environ.get("CC") or "cc"
 
 
-def native(functions: dict[str, ca.Function]) -> dict[str, ca.Function]:
-    """The same functions (name -> Function), compiled to one shared library and loaded."""
-    if not functions:
-        return {}
-    cc = shutil.which(compiler())
-    if cc is None:
-        raise NativeUnavailable(f"no C compiler: '{compiler()}' is not on PATH (set CC)")
+def native(functions: dict[str, ca.Function]) -> tuple[dict[str, ca.Function], Path, dict[str, str]]:
+    """The same functions (name -> Function), compiled to one shared library and loaded; the
+    library and the functions' symbols in it (:func:`native_library`)."""
+    library, symbols = native_library(functions)
+    try:
+        return {name: ca.external(symbols[name], str(library)) for name in functions}, library, symbols
+    except RuntimeError as exc:
+        raise NativeUnavailable(f"the compiled library {library} could not be loaded: {exc}") from None
+
+
+def native_library(functions: dict[str, ca.Function]) -> tuple[Path, dict[str, str]]:
+    """The shared library holding the functions (built on first use, cached), and the symbol
+    of each function in it (hybrid.stepper calls them from C)."""
+    cc = _compiler()
     digest = hashlib.sha256()
     digest.update(ca.__version__.encode())
     digest.update(" ".join(FLAGS).encode())
@@ -67,34 +74,67 @@ def native(functions: dict[str, ca.Function]) -> dict[str, ca.Function]:
         raise NativeUnavailable(_FAILED[key])
     # one symbol per function in the library: the names CasADi gave them repeat across modes
     symbols = {name: f"f{k}_{key}" for k, name in enumerate(sorted(functions))}
-    folder = cache_folder()
-    library = folder / f"hybrid_{key}.so"
+    library = cache_folder() / f"hybrid_{key}.so"
     if not library.exists():
         renamed = {name: _renamed(functions[name], symbols[name]) for name in functions}
+
+        def generate(work: str) -> Path:
+            generator = ca.CodeGenerator(f"hybrid_{key}.c", {"with_header": False})
+            for f in renamed.values():
+                generator.add(f)
+            generator.generate(work + os.sep)
+            return Path(work) / f"hybrid_{key}.c"
+
         try:
-            _build(renamed, folder, library, cc, key)
+            _build(generate, library, cc)
         except NativeUnavailable as exc:
             _FAILED[key] = str(exc)  # not tried again in this process
             raise
-    try:
-        return {name: ca.external(symbols[name], str(library)) for name in functions}
-    except RuntimeError as exc:
-        raise NativeUnavailable(f"the compiled library {library} could not be loaded: {exc}") from None
+    return library, symbols
 
 
-def _build(functions: dict[str, ca.Function], folder: Path, library: Path, cc: str, key: str) -> None:
+def source_library(source: Path) -> Path:
+    """A C source file of this package compiled into a shared library (cached by its text)."""
+    cc = _compiler()
+    text = source.read_text()
+    key = hashlib.sha256((text + " ".join(FLAGS) + cc).encode()).hexdigest()[:24]
+    if key in _FAILED:
+        raise NativeUnavailable(_FAILED[key])
+    library = cache_folder() / f"{source.stem}_{key}.so"
+    if not library.exists():
+        def generate(work: str) -> Path:
+            target = Path(work) / source.name
+            target.write_text(text)
+            return target
+
+        try:
+            _build(generate, library, cc)
+        except NativeUnavailable as exc:
+            _FAILED[key] = str(exc)
+            raise
+    return library
+
+
+def _compiler() -> str:
+    cc = shutil.which(compiler())
+    if cc is None:
+        raise NativeUnavailable(f"no C compiler: '{compiler()}' is not on PATH (set CC)")
+    return cc
+
+
+def _build(generate, library: Path, cc: str) -> None:
+    """Write the C file (``generate(folder) -> path``) in a temporary folder of the cache,
+    compile it and move the library into place."""
+    folder = library.parent
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise NativeUnavailable(f"cannot create the cache folder {folder}: {exc.strerror or exc}") from None
     with tempfile.TemporaryDirectory(dir=folder) as work:
-        generator = ca.CodeGenerator(f"hybrid_{key}.c", {"with_header": False})
-        for f in functions.values():
-            generator.add(f)
-        generator.generate(work + os.sep)
+        source = generate(work)
         target = Path(work) / library.name
         try:
-            run = subprocess.run([cc, *FLAGS, "-o", str(target), str(Path(work) / f"hybrid_{key}.c")],
+            run = subprocess.run([cc, *FLAGS, "-o", str(target), str(source), "-lm"],
                                  capture_output=True, text=True, timeout=600)
         except (OSError, subprocess.TimeoutExpired) as exc:
             raise NativeUnavailable(f"the C compiler '{cc}' did not run: {exc}") from None

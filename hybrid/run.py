@@ -28,10 +28,12 @@ from .policy import Policy
 from .signals import InputSchedule
 from .trajectory import EventRecord, HybridTrajectory, Jump, Segment
 from .flows import Flows
+from .stepper import CompiledFlow
 from .zeno import ZenoMonitor, resolution_horizon
 
 METHODS = {"RK23": integrate.RK23, "RK45": integrate.RK45, "DOP853": integrate.DOP853,
            "Radau": integrate.Radau, "BDF": integrate.BDF, "LSODA": integrate.LSODA}
+BACKENDS = ("vm", "c", "compiled")
 TERMINATIONS = ("t_final", "terminal", "event", "zeno", "blocked", "max_jumps")
 
 
@@ -47,7 +49,7 @@ def _span(t_span) -> tuple[float, float]:
     return t0, tf
 
 
-class Run(Flows):
+class Run(Flows, CompiledFlow):
     def __init__(self, automaton, t_span, x0, mode, params, *, method, rtol, atol, max_step, first_step,
                  max_jumps, t_eval, dense_output, event_tol, event_samples, ties, zeno_dwell, zeno_window,
                  zeno_horizon, jacobian, max_steps=None, time_limit=None, inputs=None, policy="urgent",
@@ -59,6 +61,8 @@ class Run(Flows):
         # Backward runs are forward runs in tau = -t (module docstring).
         self.sign = -1.0 if tf < t0 else 1.0
         self.t0, self.tf = self.sign * t0, self.sign * tf
+        if method is None:
+            method = "RK45" if backend == "compiled" else "LSODA"
         if isinstance(method, str):
             if method not in METHODS:
                 raise ModelError(f"simulate: unknown method '{method}' (choose from {', '.join(METHODS)})")
@@ -108,18 +112,26 @@ class Run(Flows):
             self.t_eval = np.sort(self.sign * te)
 
         comp = compiled(automaton, reverse=self.sign < 0)
-        if backend not in ("vm", "c"):
-            raise ModelError(f"simulate: backend must be 'vm' (CasADi's virtual machine) or 'c' (compiled C), got "
-                             f"{backend!r}")
+        if backend not in BACKENDS:
+            raise ModelError(f"simulate: backend must be 'vm' (CasADi's virtual machine), 'c' (compiled functions) "
+                             f"or 'compiled' (the compiled stepper), got {backend!r}")
+        if backend == "compiled" and method is not integrate.RK45:
+            raise ModelError(f"simulate: backend='compiled' steps with Dormand-Prince 5(4), scipy's RK45; method "
+                             f"{method.__name__} is not compiled (leave method out, or give 'RK45')")
         self.backend = backend
-        if backend == "c":
+        if backend in ("c", "compiled"):
             from .native import NativeUnavailable
             try:
                 comp = comp.native()
+                if backend == "compiled":
+                    from .stepper import library
+                    library()
             except NativeUnavailable as exc:
                 import warnings
 
-                warnings.warn(f"simulate: backend='c' is not available ({exc}); CasADi's virtual machine is used",
+                fallback = ("CasADi's virtual machine is used" if backend == "c" else
+                            "scipy's RK45 (the same method, stepped from Python) is used")
+                warnings.warn(f"simulate: backend='{backend}' is not available ({exc}); {fallback}",
                               RuntimeWarning, stacklevel=3)
                 self.backend = "vm"
         self.comp = comp
@@ -434,7 +446,8 @@ class Run(Flows):
                 return self.trajectory("event", f"terminal event '{self.rec.events[-1].name}' at "
                                        f"t = {self.real(t):.10g}")
             entered = False
-            t, x, disarmed, stop, pending = self.flow(rt, t, x, j, disarmed, start)
+            flow = self.flow_compiled if self.backend == "compiled" else self.flow
+            t, x, disarmed, stop, pending = flow(rt, t, x, j, disarmed, start)
             if stop == "t_final" and t < self.tf:
                 continue  # the end of an input's piece (advance_inputs at the loop's top)
             if stop in ("jump", "blocked") and self.schedule is not None and self.horizon <= t < self.tf:

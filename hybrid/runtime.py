@@ -61,6 +61,7 @@ class ModeRuntime:
         self.resets = _Resets(comp, z)
         self.jacobian: Evaluator | None = None
         self.driver: tuple | None = None  # (flow, stepper options), built by the run on first use
+        self.stepper = None  # the compiled path's C context (hybrid.stepper), built on first use
         self.kinds = RelationKinds([r.kind for r in info.relations], event_tol)
         self.ordered, self.ne, self.has_eq = self.kinds.ordered, self.kinds.ne, self.kinds.has_eq
         self.transitions = info.transitions

@@ -33,7 +33,7 @@ def simulate(
     mode: str | None = None,
     params: Mapping[str, Any] | None = None,
     *,
-    method: str | type = "LSODA",
+    method: str | type | None = None,
     rtol: float = 1e-8,
     atol: float = 1e-10,
     max_step: float = math.inf,

@@ -43,11 +43,12 @@ def variant(row: dict[str, Any]) -> bool:
 
 
 def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float = 0.0,
-             compare: str = "adaptive", rules: str = DEFAULT_RULES) -> list[dict[str, Any]]:
+             compare: str = "adaptive", rules: str = DEFAULT_RULES, backend: str = "vm") -> list[dict[str, Any]]:
     """One environment (seed), run twice: with and without the adaptive function
     (``compare="adaptive"``), planned and reactive (``"planned"``), or on perceived and on
     known obstacles (``"perceived"``), the last two with the adaptive function; under the
-    rule set ``rules`` (``"safe"`` or ``"paper"``, scenario.RULES)."""
+    rule set ``rules`` (``"safe"`` or ``"paper"``, scenario.RULES); ``backend``: hybrid.simulate's
+    (``"compiled"``: the compiled stepper)."""
     scenario = random_scenario(n_obstacles, seed, moving=moving, params=rules_params(rules))
     rows = []
     for side in (True, False):
@@ -57,7 +58,7 @@ def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: 
 
             result = run_perceived(scenario, safety=safety, t_final=t_final)
         else:
-            result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final, planned=planned)
+            result = run(scenario, adaptive=adaptive, safety=safety, t_final=t_final, planned=planned, backend=backend)
         row = {k: v for k, v in result.row().items() if k in FIELDS}
         row.update(seed=seed, n_obstacles=n_obstacles, rules=rules, variant=side, adaptive=adaptive,
                    planned=planned, safety=safety)
@@ -66,9 +67,9 @@ def run_pair(seed: int, n_obstacles: int, safety: bool, t_final: float, moving: 
 
 
 def _pair(k: int, seed: int, n_obstacles: int, safety: bool, t_final: float, moving: float,
-          compare: str, rules: str = DEFAULT_RULES) -> list[dict[str, Any]]:
+          compare: str, rules: str = DEFAULT_RULES, backend: str = "vm") -> list[dict[str, Any]]:
     """Run k of a campaign: the environment of seed ``seed + k``."""
-    rows = run_pair(seed + k, n_obstacles, safety, t_final, moving, compare, rules)
+    rows = run_pair(seed + k, n_obstacles, safety, t_final, moving, compare, rules, backend)
     for row in rows:
         row["run"] = k
     return rows
@@ -85,7 +86,8 @@ def structure(n_obstacles: int, seed: int, safety: bool, moving: float, rules: s
 def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | None = None, safety: bool = True,
              t_final: float = 200.0, out: str | Path | None = None, progress: bool = True,
              scheduler: str | Any | None = None, moving: float = 0.0,
-             compare: str = "adaptive", force: bool = False, rules: str = DEFAULT_RULES) -> list[dict[str, Any]]:
+             compare: str = "adaptive", force: bool = False, rules: str = DEFAULT_RULES,
+             backend: str = "vm") -> list[dict[str, Any]]:
     """Run k uses the environment of seed ``seed + k``.  Rows come back sorted by
     (run, adaptive), so the result does not depend on ``workers`` (default: all cores) or
     on the scheduler.  With ``out`` (a directory), the campaign is kept there
@@ -97,7 +99,14 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
     to run on instead of the local process pool.  ``moving``: the share of moving obstacles
     (``random_scenario(..., moving=...)``).  ``compare``: ``"adaptive"`` (with / without the
     adaptive function), ``"planned"`` (the planned mode against the reactive one) or
-    ``"perceived"``.  ``rules``: ``"safe"`` (the default) or ``"paper"`` (scenario.RULES)."""
+    ``"perceived"``.  ``rules``: ``"safe"`` (the default) or ``"paper"`` (scenario.RULES).
+    ``backend``: ``"vm"`` (scipy's LSODA, the shipped studies) or ``"compiled"`` (hybrid.simulate's
+    compiled stepper, Dormand-Prince 5(4) in C: the same outcomes to the solver's tolerance, not
+    bit for bit, so a campaign folder records it and is never resumed with the other)."""
+    if backend not in ("vm", "compiled"):
+        raise hybrid.ModelError(f"campaign: backend is 'vm' or 'compiled', not {backend!r}")
+    if backend == "compiled" and compare == "perceived":
+        raise hybrid.ModelError("campaign: compare='perceived' runs on the vm backend only")
     if rules not in RULES:
         raise hybrid.ModelError(f"campaign: rules are one of {', '.join(RULES)}, not {rules!r}")
     if compare not in LABELS:
@@ -111,10 +120,12 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
         raise hybrid.ModelError(f"campaign: moving is a share between 0 and 1, not {moving!r}")
     parameters = {"study": "navigation", "n_obstacles": n_obstacles, "seed": seed, "safety": bool(safety),
                   "t_final": float(t_final), "moving": float(moving), "compare": compare, "rules": rules}
+    if backend != "vm":
+        parameters["backend"] = backend  # only then: folders made before the backend existed stay valid
     if out is not None:
         parameters["model"] = structure(n_obstacles, seed, safety, moving, rules)
     task = partial(_pair, seed=seed, n_obstacles=n_obstacles, safety=safety, t_final=t_final, moving=moving,
-                   compare=compare, rules=rules)
+                   compare=compare, rules=rules, backend=backend)
     pairs = run_campaign(task, n_runs, parameters=parameters, out=out, workers=workers, scheduler=scheduler,
                          progress=progress, force=force,
                          desc=f"{n_obstacles} obstacles, safety {'on' if safety else 'off'}")

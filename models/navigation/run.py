@@ -67,6 +67,8 @@ def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final:
         waypoints = plan(scenario)
     model = build(scenario, adaptive=adaptive, safety=safety, sample_time=sample_time, waypoints=waypoints)
     options = {**SOLVER, **solver}
+    if options.get("backend") == "compiled" and "method" not in solver:
+        options.pop("method")  # the compiled stepper is Dormand-Prince 5(4): its own method
     try:
         traj = hybrid.simulate(model, t_final, dense_output=True, **options)
     except hybrid.SimulationError as exc:

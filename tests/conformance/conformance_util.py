@@ -39,7 +39,13 @@ import numpy as np
 
 import hybrid
 
-METHODS = ["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"]
+#: scipy's six steppers, and the compiled path (``backend="compiled"``: Dormand-Prince 5(4) in C, issue 16).
+METHODS = ["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA", "compiled"]
+
+
+def solver(method: str) -> dict:
+    """The keyword arguments of ``hybrid.simulate`` that select a stepper of METHODS."""
+    return {"backend": "compiled"} if method == "compiled" else {"method": method}
 RTOL, ATOL = 1e-10, 1e-12
 EPS = float(np.finfo(float).eps)
 EVENT_TOL = 64 * EPS        # simulate's default event_tol, relative (docs/semantics.md)

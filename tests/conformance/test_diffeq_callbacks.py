@@ -37,7 +37,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import hybrid
-from conformance_util import (ATOL, EPS, METHODS, RTOL, automaton, crossing_tol, guard_tol, locate_tol, mode, records,
+from conformance_util import (solver, ATOL, EPS, METHODS, RTOL, automaton, crossing_tol, guard_tol, locate_tol, mode, records,
                               relation_tol, state_tol, times)
 
 
@@ -80,7 +80,7 @@ def test_time_callback_forward_and_backward(method, backward, request):
             return (math.sin(t) - math.cos(t)) / 2
     model = automaton(["x"], [mode("m", {"x": flow})],
                       [hybrid.Transition("m", "m", guard, {"x": "x + 2"}, label="kick")], x0={"x": 1.0})
-    traj = hybrid.simulate(model, t_span, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, t_span, **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "t_final" and traj.t[-1] == t_span[1]
     (jump,) = traj.jumps
     assert jump.t == pytest.approx(t_jump, abs=locate_tol(t_jump))
@@ -116,7 +116,7 @@ def test_bouncing_ball_affect_neg_only(method):
     and 3 T1 (5 T1 = 15.97 > 15), to crossing_tol with rate |v| = g T1 = 31.3 and scale 50; here
     traj.at(t, j) gives the left (j = 0) and right (j = 1) limits.
     """
-    traj = hybrid.simulate(falling([bounce()]), 15.0, method=method, rtol=RTOL, atol=ATOL, dense_output=True)
+    traj = hybrid.simulate(falling([bounce()]), 15.0, **solver(method), rtol=RTOL, atol=ATOL, dense_output=True)
     assert [jp.label for jp in traj.jumps] == ["bounce", "bounce"]
     assert_allclose(times(traj.jumps), [T1, 3 * T1], rtol=0, atol=crossing_tol(G * T1, scale=H))
     t = traj.jumps[0].t
@@ -137,14 +137,14 @@ def test_terminate_at_first_ground_contact(method):
     to t_final.
     """
     down = hybrid.simulate(falling(events=[hybrid.Event("x", direction=-1, terminal=True)]), 100.0,
-                           method=method, rtol=RTOL, atol=ATOL)
+                           **solver(method), rtol=RTOL, atol=ATOL)
     assert down.termination == "event" and down.success
     assert down.t[-1] == pytest.approx(T1, abs=crossing_tol(G * T1, scale=H))
     assert abs(down.final_state["x"]) < 3e-12
     (rec,) = records(down, "x")
     assert rec.direction == -1 and rec.t == down.t[-1]
     up = hybrid.simulate(falling(events=[hybrid.Event("x", direction=+1, terminal=True)]), 5.0,
-                         method=method, rtol=RTOL, atol=ATOL)
+                         **solver(method), rtol=RTOL, atol=ATOL)
     assert up.termination == "t_final" and records(up, "x") == []
 
 
@@ -161,7 +161,7 @@ def test_bounce_then_stop_after_3_5_seconds(method):
     model = falling([hybrid.Transition("fly", "fly", ground + " and t < 3.5", {"v": "-v"}, label="bounce"),
                      hybrid.Transition("fly", "stopped", ground + " and t >= 3.5", label="stop")],
                     modes=[mode("fly", {"x": "v", "v": "-g"}), mode("stopped", {}, terminal=True)])
-    traj = hybrid.simulate(model, 100.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 100.0, **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "terminal"
     assert [jp.label for jp in traj.jumps] == ["bounce", "stop"]
     assert_allclose(times(traj.jumps), [T1, 3 * T1], rtol=0, atol=crossing_tol(G * T1, scale=H))
@@ -177,7 +177,7 @@ def test_bounce_then_exit_at_t4(method):
     Termination "event" at t = 4 (a time event: locate_tol), states to state_tol.
     """
     model = falling([bounce()], events=[hybrid.Event("t - 4", terminal=True, name="exit")])
-    traj = hybrid.simulate(model, 100.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 100.0, **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "event" and len(traj.jumps) == 1
     assert traj.t[-1] == pytest.approx(4.0, abs=locate_tol(4.0))
     v1, s = G * T1, 4.0 - T1
@@ -204,7 +204,7 @@ def test_ball_in_a_box_vector_callback(method):
                        hybrid.Transition("box", "box", "y >= 10 and w > 0", {"w": "-e*w"}, label="right wall"),
                        hybrid.Transition("box", "box", "y <= 0 and w < 0", {"w": "-e*w"}, label="left wall")],
                       x0={"x": 50.0, "v": 0.0, "y": 0.0, "w": 2.0}, params={"g": g, "e": e})
-    traj = hybrid.simulate(model, 15.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 15.0, **solver(method), rtol=RTOL, atol=ATOL)
     expected = sorted([(t1, "floor"), (t1 * 2.8, "floor"), (t1 * 4.42, "floor"),
                        (5.0, "right wall"), (5.0 + 10 / 1.8, "left wall")])
     assert [jp.label for jp in traj.jumps] == [label for _, label in expected]
@@ -230,7 +230,7 @@ def test_event_on_a_fixed_step_end(method):
     """
     model = clock([hybrid.Event("100 - t", direction=-1, name="down"),
                    hybrid.Event("100 - t", direction=+1, name="up")])
-    traj = hybrid.simulate(model, 200.0, method=method, first_step=10.0, max_step=10.0)
+    traj = hybrid.simulate(model, 200.0, **solver(method), first_step=10.0, max_step=10.0)
     assert 100.0 in traj.t
     (rec,) = records(traj, "down")
     assert rec.t == pytest.approx(100.0, abs=locate_tol(100.0)) and rec.direction == -1
@@ -246,7 +246,7 @@ def test_two_roots_on_consecutive_step_ends(method):
     [0.5, 0.6] (and negative inside).  Expected: two records, 0.5 (direction -1) and 0.6 (+1), to locate_tol.
     (scipy records 0.5 twice and 0.6 once here: measured t_events [0.5, 0.5, 0.6].)  One-state model.
     """
-    traj = hybrid.simulate(clock([hybrid.Event("(t - 0.5)*(t - 0.6)", name="ping")]), 1.0, method=method,
+    traj = hybrid.simulate(clock([hybrid.Event("(t - 0.5)*(t - 0.6)", name="ping")]), 1.0, **solver(method),
                            first_step=0.1, max_step=0.1)
     assert 0.5 in traj.t and 0.6 in traj.t
     recs = records(traj, "ping")
@@ -277,14 +277,14 @@ def test_successive_roots_of_one_event(method, backward):
     events = [hybrid.Event(POLY.format(u=s), name="poly"),
               hybrid.Event(POLY.format(u=f"({s} - 0.1)"), name="shifted")]
     t_span = (0.0, sign)
-    traj = hybrid.simulate(clock(events), t_span, method=method, first_step=0.25, max_step=0.25)
+    traj = hybrid.simulate(clock(events), t_span, **solver(method), first_step=0.25, max_step=0.25)
     assert sign * 0.5 in traj.t
     assert_allclose(sign * times(records(traj, "poly")), [0.1, 0.4, 0.8], rtol=0, atol=locate_tol(1.0))
     assert_allclose(sign * times(traj.events), [0.1, 0.2, 0.4, 0.5, 0.8, 0.9], rtol=0, atol=locate_tol(1.0))
     assert [r.name for r in traj.events] == ["poly", "shifted"] * 3
     quad = [hybrid.Event(POLY.format(u="t**2"), name="poly"),
             hybrid.Event(POLY.format(u="(t**2 - 0.1)"), name="shifted")]
-    traj = hybrid.simulate(clock(quad), t_span, method=method, first_step=0.25, max_step=0.25)
+    traj = hybrid.simulate(clock(quad), t_span, **solver(method), first_step=0.25, max_step=0.25)
     assert_allclose(sign * times(traj.events), np.sqrt([0.1, 0.2, 0.4, 0.5, 0.8, 0.9]), rtol=0,
                     atol=locate_tol(1.0))
 
@@ -305,7 +305,7 @@ def test_successive_different_events_in_one_step(method, backward):
     events = [hybrid.Event("t", name="e0")] + [hybrid.Event(f"t - {r!r}", name=f"e{k}")
                                                  for k, r in enumerate(roots) if k]
     t_span = (1.0, -1.0) if backward else (-1.0, 1.0)
-    traj = hybrid.simulate(clock(events), t_span, method=method, first_step=2.0)
+    traj = hybrid.simulate(clock(events), t_span, **solver(method), first_step=2.0)
     order = ["e0", "e1", "e2", "e3"]
     assert [r.name for r in traj.events] == (order[::-1] if backward else order)
     for r in traj.events:
@@ -323,7 +323,7 @@ def test_hidden_pair_inside_one_step(method):
     The in-step check is exact for a relation quadratic in t (docs/semantics.md), so both roots must be
     recorded: 0.3 (-1), 0.35 (+1), to crossing_tol with rate |g'| = 0.05.  One-state model.
     """
-    traj = hybrid.simulate(clock([hybrid.Event("(x - 0.3)*(x - 0.35)", name="window")]), 1.0, method=method,
+    traj = hybrid.simulate(clock([hybrid.Event("(x - 0.3)*(x - 0.35)", name="window")]), 1.0, **solver(method),
                            first_step=1.0, rtol=RTOL, atol=ATOL)
     recs = records(traj, "window")
     assert [r.direction for r in recs] == [-1, +1]
@@ -342,7 +342,7 @@ def test_vector_callback_crossing_directions(method):
     """
     model = automaton(["u1", "u2"], [mode("m", {"u1": "-sin(t)", "u2": "-3*sin(3*t)"})],
                       x0={"u1": 1.0, "u2": 1.0}, events=[hybrid.Event("u1"), hybrid.Event("u2")])
-    traj = hybrid.simulate(model, (0.0, math.pi), method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, (0.0, math.pi), **solver(method), rtol=RTOL, atol=ATOL)
     u1, u2 = records(traj, "u1"), records(traj, "u2")
     assert [r.direction for r in u1] == [-1]
     assert [r.direction for r in u2] == [-1, +1, -1]
@@ -369,7 +369,7 @@ def test_condition_pinned_at_zero_does_not_refire(method):
                        mode("stuck", {"x1": "0.5"}, events=[hybrid.Event("x2 - 1", name="pinned")])],
                       [hybrid.Transition("rise", "stuck", "x2 >= 1", {"x2": "1"}, label="stick")],
                       x0={"x1": 0.0, "x2": 0.0}, events=[hybrid.Event("x1 - 5", name="five")])
-    traj = hybrid.simulate(model, 20.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 20.0, **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "t_final"
     (jump,) = traj.jumps
     assert jump.t == pytest.approx(1.0, abs=guard_tol(1.0, scale=2.0))
@@ -390,7 +390,7 @@ def test_terminate_on_upcrossing_only(method):
     """
     model = automaton(["p", "q"], [mode("m", {"p": "q", "q": "-p"})], x0={"p": 0.0, "q": 1.0},
                       events=[hybrid.Event("q", direction=+1, terminal=True)])
-    traj = hybrid.simulate(model, 10.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 10.0, **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "event"
     assert traj.t[-1] == pytest.approx(1.5 * math.pi, abs=crossing_tol(1.0))
     assert [r.direction for r in traj.events] == [+1]
@@ -412,7 +412,7 @@ def test_event_repeat_with_ulp_sized_steps(method):
     ks = [50, 60, 70, 80, 90]
     model = automaton(["x"], [mode("m", {"x": "x"})], x0={"x": 1.0},
                       events=[hybrid.Event(f"x - exp({k}*{EPS!r})", name=f"k{k}") for k in ks])
-    traj = hybrid.simulate(model, (0.0, 100 * EPS), method=method, first_step=4.7 * EPS, max_step=4.7 * EPS,
+    traj = hybrid.simulate(model, (0.0, 100 * EPS), **solver(method), first_step=4.7 * EPS, max_step=4.7 * EPS,
                            time_limit=1.0)
     assert traj.termination == "t_final"
     assert [r.name for r in traj.events] == [f"k{k}" for k in ks]
@@ -451,14 +451,14 @@ def test_crossing_through_an_exact_zero_and_backward(method, backward):
     """
     t_span = (4.0, 0.0) if backward else (0.0, 4.0)
     model = automaton(["x"], [mode("m", {"x": "0"})], x0={"x": 0.0}, events=[hybrid.Event("t - 2")])
-    traj = hybrid.simulate(model, t_span, method=method, max_step=0.1)
+    traj = hybrid.simulate(model, t_span, **solver(method), max_step=0.1)
     (rec,) = traj.events
     d = -1 if backward else +1
     assert rec.direction == d and rec.t == pytest.approx(2.0, abs=locate_tol(2.0))
     assert d * (rec.t - 2.0) >= 0
     if backward:
         model = automaton(["x"], [mode("m", {"x": "0"})], x0={"x": 0.0}, events=[hybrid.Event("cos(t)")])
-        traj = hybrid.simulate(model, (5.0, 0.0), method=method, max_step=0.1)
+        traj = hybrid.simulate(model, (5.0, 0.0), **solver(method), max_step=0.1)
         assert [r.direction for r in traj.events] == [-1, +1]
         assert_allclose(times(traj.events), [1.5 * math.pi, 0.5 * math.pi], rtol=0, atol=locate_tol(5.0))
         for r in traj.events:
@@ -476,7 +476,7 @@ def test_state_crossing_starting_on_zero(method):
     or on the zero).  One-state model; max_step 0.1 as DiffEq's dtmax.
     """
     model = automaton(["u"], [mode("m", {"u": "cos(t)"})], x0={"u": 0.0}, events=[hybrid.Event("u")])
-    traj = hybrid.simulate(model, 7.0, method=method, max_step=0.1, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 7.0, **solver(method), max_step=0.1, rtol=RTOL, atol=ATOL)
     assert [r.direction for r in traj.events] == [+1, -1, +1]
     assert traj.events[0].t == 0.0
     assert_allclose(times(traj.events)[1:], [math.pi, 2 * math.pi], rtol=0, atol=crossing_tol(1.0))
@@ -499,7 +499,7 @@ def test_touch_pause_and_jump_of_a_piecewise_function(method):
     max_step 0.1 as DiffEq's dtmax.
     """
     model = automaton(["x"], [mode("m", {"x": "0"})], x0={"x": 0.0}, events=[hybrid.Event(PIECEWISE, name="pw")])
-    traj = hybrid.simulate(model, 8.0, method=method, max_step=0.1)
+    traj = hybrid.simulate(model, 8.0, **solver(method), max_step=0.1)
     assert [r.direction for r in traj.events] == [+1, -1]
     jump, pause = traj.events
     assert jump.t == pytest.approx(4.0, abs=locate_tol(4.0))

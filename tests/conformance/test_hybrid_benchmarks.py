@@ -14,7 +14,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import hybrid
-from conformance_util import (ATOL, METHODS, RTOL, automaton, crossing_tol, guard_tol, locate_tol, mode, records,
+from conformance_util import (solver, ATOL, METHODS, RTOL, automaton, crossing_tol, guard_tol, locate_tol, mode, records,
                               relation_tol, state_tol, times)
 
 
@@ -38,7 +38,7 @@ def test_ball_in_a_box_elastic(method):
                        hybrid.Transition("box", "box", "y >= L and w > 0", {"w": "-w"}, label="right"),
                        hybrid.Transition("box", "box", "y <= 0 and w < 0", {"w": "-w"}, label="left")],
                       x0={"x": h, "v": 0.0, "y": 0.0, "w": speed}, params={"g": g, "L": width})
-    traj = hybrid.simulate(model, 12.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 12.0, **solver(method), rtol=RTOL, atol=ATOL)
     expected = sorted([((2 * k - 1) * t1, "floor") for k in range(1, 7)] +
                       [(k * width / speed, "right" if k % 2 else "left") for k in range(1, 7)])
     assert [jp.label for jp in traj.jumps] == [label for _, label in expected]
@@ -67,7 +67,7 @@ def test_elastic_ball_100_bounces(method):
     model = automaton(["x", "v"], [mode("fly", {"x": "v", "v": "-g"})],
                       [hybrid.Transition("fly", "fly", "x <= 0 and v < 0", {"v": "-v"}, label="bounce")],
                       x0={"x": h, "v": 0.0}, params={"g": g})
-    traj = hybrid.simulate(model, 200 * t1, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 200 * t1, **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "t_final"
     assert len(traj.jumps) == 100
     assert_allclose(times(traj.jumps), (2 * np.arange(1, 101) - 1) * t1, rtol=0,
@@ -101,20 +101,20 @@ def test_simultaneous_guards_priority_and_chain(method):
     x' = 2, so x(3) = 1 + 2*2 = 5.  Equal priorities: SimulationError naming both; ties="declaration"
     takes the first declared (the state guard).  One-state model.
     """
-    traj = hybrid.simulate(simultaneous(2, 1), 3.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(simultaneous(2, 1), 3.0, **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "terminal"
     assert [(jp.label, jp.j) for jp in traj.jumps] == [("by state", 0), ("chain", 1)]
     assert traj.jumps[0].t == traj.jumps[1].t == pytest.approx(1.0, abs=guard_tol(1.0, scale=2.0))
     assert traj.jumps[1].pre["x"] == pytest.approx(11.0, abs=state_tol(11.0))
     assert list(traj.j[-3:]) == [0, 1, 2] and list(traj.mode[-3:]) == ["a", "b", "d"]
 
-    other = hybrid.simulate(simultaneous(1, 2), 3.0, method=method, rtol=RTOL, atol=ATOL)
+    other = hybrid.simulate(simultaneous(1, 2), 3.0, **solver(method), rtol=RTOL, atol=ATOL)
     assert [jp.label for jp in other.jumps] == ["by time"] and other.final_mode == "c"
     assert other.final_state["x"] == pytest.approx(5.0, abs=state_tol(5.0))
 
     with pytest.raises(hybrid.SimulationError, match=r"'by state' \(guard [^)]*\) and 'by time' \(guard [^)]*\)"):
-        hybrid.simulate(simultaneous(0, 0), 3.0, method=method, rtol=RTOL, atol=ATOL)
-    tie = hybrid.simulate(simultaneous(0, 0), 3.0, method=method, rtol=RTOL, atol=ATOL, ties="declaration")
+        hybrid.simulate(simultaneous(0, 0), 3.0, **solver(method), rtol=RTOL, atol=ATOL)
+    tie = hybrid.simulate(simultaneous(0, 0), 3.0, **solver(method), rtol=RTOL, atol=ATOL, ties="declaration")
     assert [jp.label for jp in tie.jumps] == ["by state", "chain"]
 
 
@@ -133,7 +133,7 @@ def test_guard_exactly_on_a_step_end(method, guard):
     """
     model = automaton(["x"], [mode("a", {"x": "1"}), mode("b", {"x": "-1"})],
                       [hybrid.Transition("a", "b", guard, label="half")], x0={"x": 0.0})
-    traj = hybrid.simulate(model, 1.0, method=method, first_step=0.125, max_step=0.125, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 1.0, **solver(method), first_step=0.125, max_step=0.125, rtol=RTOL, atol=ATOL)
     (jump,) = traj.jumps
     if guard.startswith("t"):
         assert jump.t == pytest.approx(0.5, abs=locate_tol(0.5))
@@ -158,7 +158,7 @@ def test_guard_holding_at_t0_fires_at_once(method, x0, backward):
     t_span = (2.0, -1.0) if backward else (2.0, 5.0)
     model = automaton(["x"], [mode("a", {"x": "1"}), mode("b", {"x": "-1"})],
                       [hybrid.Transition("a", "b", "x >= 0", {"x": "x + 1"}, label="start")], x0={"x": x0})
-    traj = hybrid.simulate(model, t_span, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, t_span, **solver(method), rtol=RTOL, atol=ATOL)
     (jump,) = traj.jumps
     assert jump.t == 2.0 and jump.j == 0 and jump.pre == {"x": x0} and jump.post == {"x": x0 + 1}
     assert list(traj.t[:2]) == [2.0, 2.0] and list(traj.j[:2]) == [0, 1] and list(traj.mode[:2]) == ["a", "b"]
@@ -187,7 +187,7 @@ def test_oscillating_time_guard(method):
                        hybrid.Transition("hi", "lo", "sin(w*t) <= -0.5", label="down")],
                       x0={"x": 0.0}, params={"w": w})
     t_final = 5.25
-    traj = hybrid.simulate(model, t_final, method=method, rtol=RTOL, atol=ATOL, max_step=0.05)
+    traj = hybrid.simulate(model, t_final, **solver(method), rtol=RTOL, atol=ATOL, max_step=0.05)
     switch = sorted([1 / 12 + k for k in range(6)] + [7 / 12 + k for k in range(5)])
     assert [jp.label for jp in traj.jumps] == ["up", "down"] * 5 + ["up"]
     assert_allclose(times(traj.jumps), switch, rtol=0, atol=guard_tol(w * math.cos(math.pi / 6), scale=1.5, t=t_final))
@@ -206,13 +206,13 @@ def test_backward_exponential(method):
     in decreasing order is taken as the samples.  One-state model.  States to state_tol(e).
     """
     model = automaton(["x"], [mode("m", {"x": "-x"})], x0={"x": 1.0})
-    traj = hybrid.simulate(model, (1.0, 0.0), method=method, rtol=RTOL, atol=ATOL, dense_output=True)
+    traj = hybrid.simulate(model, (1.0, 0.0), **solver(method), rtol=RTOL, atol=ATOL, dense_output=True)
     assert traj.termination == "t_final" and traj.t[0] == 1.0 and traj.t[-1] == 0.0
     assert np.all(np.diff(traj.t) <= 0)
     assert traj.final_state["x"] == pytest.approx(math.e, abs=state_tol(math.e))
     assert traj.at(0.5)["x"] == pytest.approx(math.exp(0.5), abs=state_tol(math.e))
     t_eval = [1.0, 0.75, 0.5, 0.25, 0.0]
-    sampled = hybrid.simulate(model, (1.0, 0.0), method=method, rtol=RTOL, atol=ATOL, t_eval=t_eval)
+    sampled = hybrid.simulate(model, (1.0, 0.0), **solver(method), rtol=RTOL, atol=ATOL, t_eval=t_eval)
     assert list(sampled.t) == t_eval
     assert_allclose(sampled.state("x"), np.exp(1.0 - np.array(t_eval)), rtol=0, atol=state_tol(math.e))
 
@@ -230,7 +230,7 @@ def test_backward_guard_fires_first_in_the_direction_of_integration(method):
     model = automaton(["x"], [mode("a", {"x": "-x"}), mode("b", {"x": "-x"}), mode("c", {})],
                       [hybrid.Transition("a", "b", "x >= 2", {"x": "1"}, label="grow"),
                        hybrid.Transition("b", "c", "t <= 0.1", label="late")], x0={"x": 1.0})
-    traj = hybrid.simulate(model, (1.0, 0.0), method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, (1.0, 0.0), **solver(method), rtol=RTOL, atol=ATOL)
     assert [(jp.label, jp.j) for jp in traj.jumps] == [("grow", 0), ("late", 1)]
     t1 = 1 - math.log(2)
     assert traj.jumps[0].t == pytest.approx(t1, abs=crossing_tol(2.0, scale=2.0))
@@ -257,7 +257,7 @@ def test_events_attach_to_modes_and_to_the_automaton(method):
     Times to crossing_tol(1); one-state model.
     """
     model = up_and_down([hybrid.Event("x - 0.25", name="quarter")], [hybrid.Event("x - 0.5", name="half")])
-    traj = hybrid.simulate(model, 1.9, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 1.9, **solver(method), rtol=RTOL, atol=ATOL)
     got = [(r.name, r.mode, r.j, r.direction) for r in traj.events]
     assert got == [("quarter", "a", 0, +1), ("half", "a", 0, +1), ("half", "b", 1, -1)]
     assert_allclose(times(traj.events), [0.25, 0.5, 1.5], rtol=0, atol=crossing_tol(1.0) + guard_tol(1.0))
@@ -273,7 +273,7 @@ def test_terminal_event_count_across_a_jump(method):
     jump kept, t[-1] = 1.5.  One-state model.
     """
     traj = hybrid.simulate(up_and_down(events=[hybrid.Event("x - 0.5", terminal=2, name="half")]), 5.0,
-                           method=method, rtol=RTOL, atol=ATOL)
+                           **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "event" and traj.status == 0 and traj.success
     assert [jp.label for jp in traj.jumps] == ["turn"]
     assert len(records(traj, "half")) == 2

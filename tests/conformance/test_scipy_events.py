@@ -30,7 +30,7 @@ from numpy.testing import assert_allclose, assert_equal
 from scipy.optimize import brentq
 
 import hybrid
-from conformance_util import (ATOL, METHODS, RTOL, automaton, crossing_tol, locate_tol, mode, records,
+from conformance_util import (solver, ATOL, METHODS, RTOL, automaton, crossing_tol, locate_tol, mode, records,
                               scipy_error, state_tol, times)
 
 
@@ -97,7 +97,7 @@ def test_events_rational_both_directions(method):
     upward (+1) and e2 downward (-1), and the event name defaults to the expression text.
     """
     model = rational([hybrid.Event(E1), hybrid.Event(E2)])
-    traj = hybrid.simulate(model, (5.0, 8.0), method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, (5.0, 8.0), **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "t_final" and traj.status == 0 and traj.success
     (r1,), (r2,) = records(traj, E1), records(traj, E2)
     assert 5.3 < r1.t < 5.7 and 7.3 < r2.t < 7.7
@@ -117,7 +117,7 @@ def test_events_rational_direction_filter(method, direction):
     """
     model = rational([hybrid.Event(E1, direction=direction, name="e1"),
                       hybrid.Event(E2, direction=direction, name="e2")])
-    traj = hybrid.simulate(model, (5.0, 8.0), method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, (5.0, 8.0), **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "t_final"
     found, missing = (("e1", "e2") if direction > 0 else ("e2", "e1"))
     assert records(traj, missing) == []
@@ -139,7 +139,7 @@ def test_events_rational_terminal(method):
     """
     model = rational([hybrid.Event(E1, name="e1"), hybrid.Event(E2, name="e2"),
                       hybrid.Event(E3, terminal=True, name="e3")])
-    traj = hybrid.simulate(model, (5.0, 8.0), method=method, rtol=RTOL, atol=ATOL, dense_output=True)
+    traj = hybrid.simulate(model, (5.0, 8.0), **solver(method), rtol=RTOL, atol=ATOL, dense_output=True)
     assert traj.termination == "event" and traj.status == 0 and traj.success
     (r1,) = records(traj, "e1")
     check_rational_record(r1, T_E1, RATE_E1, e1_of, +1)
@@ -166,7 +166,7 @@ def test_events_rational_backward(method, direction):
     model = rational([hybrid.Event(E1, direction=direction, name="e1"),
                       hybrid.Event(E2, direction=direction, name="e2")], t0=8.0)
     assert model.initial["state"]["y0"] == pytest.approx(4 / 9, abs=1e-15)
-    traj = hybrid.simulate(model, (8.0, 5.0), method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, (8.0, 5.0), **solver(method), rtol=RTOL, atol=ATOL)
     assert traj.termination == "t_final" and traj.t[0] == 8.0 and traj.t[-1] == 5.0
     assert np.all(np.diff(traj.t) <= 0)
     e1, e2 = records(traj, "e1"), records(traj, "e2")
@@ -193,7 +193,7 @@ def test_events_rational_backward_terminal(method):
     """
     model = rational([hybrid.Event(E1, name="e1"), hybrid.Event(E2, name="e2"),
                       hybrid.Event(E3, terminal=True, name="e3")], t0=8.0)
-    traj = hybrid.simulate(model, (8.0, 5.0), method=method, rtol=RTOL, atol=ATOL, dense_output=True)
+    traj = hybrid.simulate(model, (8.0, 5.0), **solver(method), rtol=RTOL, atol=ATOL, dense_output=True)
     assert traj.termination == "event" and traj.success
     assert records(traj, "e1") == []
     (r2,) = records(traj, "e2")
@@ -222,7 +222,7 @@ def test_event_terminal_integer(method, n_events):
     -1, +1, ..., and the run stops at the n-th (termination "event").  The |x| bound: brentq's
     4 eps (1 + t) in t times |x'| = 1, i.e. locate_tol(t).
     """
-    traj = hybrid.simulate(oscillator(hybrid.Event("x", terminal=n_events)), (0.0, 100.0), method=method,
+    traj = hybrid.simulate(oscillator(hybrid.Event("x", terminal=n_events)), (0.0, 100.0), **solver(method),
                            rtol=RTOL, atol=ATOL)
     assert traj.termination == "event" and traj.status == 0
     recs = records(traj, "x")
@@ -244,7 +244,7 @@ def test_event_terminal_values(method):
     run to t_final with 32 records ((2k-1) pi/2 < 100 for k <= 32); terminal=True equals terminal=1;
     terminal=-1 and 3.5 raise ValueError (ModelError is one), at construction or at simulate.
     """
-    opts = dict(method=method, rtol=1e-8, atol=1e-10)
+    opts = dict(**solver(method), rtol=1e-8, atol=1e-10)
     plain = hybrid.simulate(oscillator(hybrid.Event("x", terminal=False)), (0.0, 100.0), **opts)
     zero = hybrid.simulate(oscillator(hybrid.Event("x", terminal=0)), (0.0, 100.0), **opts)
     assert plain.termination == zero.termination == "t_final"
@@ -271,7 +271,7 @@ def test_max_step(method, t_span):
     criterion, with scipy's tolerances); the dense output reproduces the samples to 1e-15.
     """
     rtol, atol = 1e-3, 1e-6
-    traj = hybrid.simulate(rational(), t_span, method=method, rtol=rtol, atol=atol, max_step=0.5,
+    traj = hybrid.simulate(rational(), t_span, **solver(method), rtol=rtol, atol=atol, max_step=0.5,
                            dense_output=True)
     assert traj.t[0] == t_span[0] and traj.t[-1] == t_span[1]
     assert np.all(np.abs(np.diff(traj.t)) <= 0.5 + 1e-15)
@@ -295,14 +295,14 @@ def test_first_step(method, t_span):
     open here, since brief item 3 asks it to cope with a first_step longer than what a late jump leaves.)
     """
     rtol, atol = 1e-3, 1e-6
-    traj = hybrid.simulate(rational(), t_span, method=method, rtol=rtol, atol=atol, max_step=0.5,
+    traj = hybrid.simulate(rational(), t_span, **solver(method), rtol=rtol, atol=atol, max_step=0.5,
                            first_step=0.1)
     assert traj.t[0] == t_span[0] and traj.t[-1] == t_span[1]
     assert_allclose(abs(traj.t[1] - 5.0), 0.1)
     assert traj.success and traj.termination == "t_final"
     assert np.all(scipy_error(traj.x.T, sol_rational(traj.t), rtol, atol) < 5)
     with pytest.raises(ValueError):
-        hybrid.simulate(rational(), t_span, method=method, first_step=-1.0)
+        hybrid.simulate(rational(), t_span, **solver(method), first_step=-1.0)
 
 
 def late_timer(guard):
@@ -322,7 +322,7 @@ def test_first_step_when_a_jump_lands_near_t_final(method, option):
     """
     opts = {"first_step": {"first_step": 0.1}, "max_step": {"max_step": 0.1},
             "both": {"first_step": 0.1, "max_step": 0.1}}[option]
-    traj = hybrid.simulate(late_timer("t >= 0.95"), 1.0, method=method, rtol=RTOL, atol=ATOL, **opts)
+    traj = hybrid.simulate(late_timer("t >= 0.95"), 1.0, **solver(method), rtol=RTOL, atol=ATOL, **opts)
     assert traj.termination == "t_final" and traj.t[-1] == 1.0
     (jump,) = traj.jumps
     assert jump.t == pytest.approx(0.95, abs=locate_tol(1.0))
@@ -337,7 +337,7 @@ def test_first_step_when_a_jump_lands_near_t_final_backward(method):
     Expected (closed form): x' = 1 backward from x(1) = 0 gives x(0.05) = -0.95, then x := x + 10,
     x(0) = 9.05 - 0.05 = 9.0.
     """
-    traj = hybrid.simulate(late_timer("t <= 0.05"), (1.0, 0.0), method=method, rtol=RTOL, atol=ATOL, first_step=0.1)
+    traj = hybrid.simulate(late_timer("t <= 0.05"), (1.0, 0.0), **solver(method), rtol=RTOL, atol=ATOL, first_step=0.1)
     assert traj.termination == "t_final" and traj.t[-1] == 0.0
     (jump,) = traj.jumps
     assert jump.t == pytest.approx(0.05, abs=locate_tol(1.0))
@@ -368,7 +368,7 @@ def test_t_eval(method, t_span, t_eval):
     they are the t_eval points and nothing else.
     """
     rtol, atol = 1e-3, 1e-6
-    traj = hybrid.simulate(rational(), t_span, method=method, rtol=rtol, atol=atol, t_eval=t_eval)
+    traj = hybrid.simulate(rational(), t_span, **solver(method), rtol=rtol, atol=atol, t_eval=t_eval)
     expected = np.asarray(t_eval, dtype=float)
     if expected[0] != t_span[0]:
         expected = np.concatenate([[t_span[0]], expected])
@@ -381,7 +381,7 @@ def test_t_eval(method, t_span, t_eval):
 def test_t_eval_outside_span_is_an_error(method):
     """scipy test_ivp.py::test_t_eval, last lines: t_eval = [4, 6] outside [5, 9] raises ValueError."""
     with pytest.raises(ValueError):
-        hybrid.simulate(rational(), (5.0, 9.0), method=method, t_eval=[4.0, 6.0])
+        hybrid.simulate(rational(), (5.0, 9.0), **solver(method), t_eval=[4.0, 6.0])
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -391,7 +391,7 @@ def test_t_eval_early_event(method):
     Expected (scipy): success, terminated by the event, t_events[0] == [7] exactly (a linear function of t:
     here to locate_tol), and no sample of t_eval (all >= 7.5) in the result.
     """
-    traj = hybrid.simulate(rational([hybrid.Event("t - 7", terminal=True)]), (5.0, 9.0), method=method,
+    traj = hybrid.simulate(rational([hybrid.Event("t - 7", terminal=True)]), (5.0, 9.0), **solver(method),
                            rtol=1e-3, atol=1e-6, t_eval=np.linspace(7.5, 9, 16))
     assert traj.success and traj.termination == "event"
     (rec,) = records(traj, "t - 7")
@@ -407,12 +407,12 @@ def test_no_integration(method):
     Here: termination "t_final", the final state and traj.at(4) are x0 exactly.
     """
     model = automaton(["a", "b"], [mode("m", {"a": "-a", "b": "-b"})], x0={"a": 2.0, "b": 3.0})
-    traj = hybrid.simulate(model, (4.0, 4.0), method=method, dense_output=True)
+    traj = hybrid.simulate(model, (4.0, 4.0), **solver(method), dense_output=True)
     assert traj.termination == "t_final" and traj.success
     assert traj.final_state == {"a": 2.0, "b": 3.0}
     assert traj.at(4.0) == {"a": 2.0, "b": 3.0}
     grow = automaton(["y"], [mode("m", {"y": "2*y"})], x0={"y": 1.0})
-    assert hybrid.simulate(grow, (0.0, 0.0), method=method).final_state["y"] == 1.0
+    assert hybrid.simulate(grow, (0.0, 0.0), **solver(method)).final_state["y"] == 1.0
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -423,7 +423,7 @@ def test_integration_zero_rhs(method):
     """
     model = automaton(["a", "b", "c"], [mode("m", {"a": "0", "b": "0", "c": "0"})],
                       x0={"a": 1.0, "b": 1.0, "c": 1.0})
-    traj = hybrid.simulate(model, 10.0, method=method)
+    traj = hybrid.simulate(model, 10.0, **solver(method))
     assert traj.success and traj.status == 0 and traj.t[-1] == 10.0
     assert_allclose(traj.x, 1.0, rtol=1e-15)
 
@@ -445,7 +445,7 @@ def test_duplicate_timestamps_cannon(method):
     g, v0 = 9.80665, 0.01
     model = automaton(["y", "v"], [mode("m", {"y": "v", "v": f"-{g}"})], x0={"y": 0.0, "v": v0},
                       events=[hybrid.Event("y", direction=-1, terminal=True)])
-    traj = hybrid.simulate(model, 1.0, method=method, rtol=RTOL, atol=ATOL, max_step=0.05 * 0.001 / g,
+    traj = hybrid.simulate(model, 1.0, **solver(method), rtol=RTOL, atol=ATOL, max_step=0.05 * 0.001 / g,
                            dense_output=True)
     assert traj.termination == "event" and traj.success
     (rec,) = records(traj, "y")
@@ -475,7 +475,7 @@ def test_event_zero_at_t0(method, flow, direction, expected):
     """
     model = automaton(["x"], [mode("m", {"x": flow})], x0={"x": 0.0},
                       events=[hybrid.Event("x", direction=direction)])
-    traj = hybrid.simulate(model, 1.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 1.0, **solver(method), rtol=RTOL, atol=ATOL)
     recs = records(traj, "x")
     assert [r.direction for r in recs] == expected
     for r in recs:
@@ -494,7 +494,7 @@ def test_event_at_final_time(method, terminal):
     """
     model = automaton(["x"], [mode("m", {"x": "-x"})], x0={"x": 1.0},
                       events=[hybrid.Event("t - 1", terminal=terminal)])
-    traj = hybrid.simulate(model, 1.0, method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, 1.0, **solver(method), rtol=RTOL, atol=ATOL)
     (rec,) = records(traj, "t - 1")
     assert rec.t == pytest.approx(1.0, abs=locate_tol(1.0)) and rec.direction == +1
     assert rec.state["x"] == pytest.approx(math.exp(-1.0), abs=state_tol(1.0))
@@ -522,7 +522,7 @@ def test_args_events_with_directions(method):
                               hybrid.Event("y", direction=+1, name="y0increasing"),
                               hybrid.Event("z - zfinal", terminal=True, name="zfinal")])
     atol = 1e-16
-    traj = hybrid.simulate(model, (0.0, 2 * tf), method=method, rtol=RTOL, atol=atol)
+    traj = hybrid.simulate(model, (0.0, 2 * tf), **solver(method), rtol=RTOL, atol=atol)
     assert traj.termination == "event"
     xe, ye, ze = records(traj, "x0decreasing"), records(traj, "y0increasing"), records(traj, "zfinal")
     assert_allclose(times(xe), [0.5 * np.pi, 1.5 * np.pi], rtol=0, atol=crossing_tol(omega, atol=atol))
@@ -554,7 +554,7 @@ def test_event_dense_output_one_state(method):
     model = automaton(["y"], [mode("m", {"y": "y*(t - 2)"})], x0={"y": 0.05},
                       events=[hybrid.Event("y - 2.02e-5", name="low")])
     rtol, atol = 1e-3, 1e-6
-    traj = hybrid.simulate(model, (-2.0, 2.0), method=method, rtol=rtol, atol=atol, first_step=1e-3,
+    traj = hybrid.simulate(model, (-2.0, 2.0), **solver(method), rtol=rtol, atol=atol, first_step=1e-3,
                            max_step=1.0, dense_output=True)
     assert traj.t[0] == -2.0 and traj.t[-1] == 2.0 and traj.success
     assert_allclose(abs(traj.t[1] - traj.t[0]), 1e-3)
@@ -564,7 +564,7 @@ def test_event_dense_output_one_state(method):
         assert np.all(scipy_error(np.array([[traj.at(t)["y"] for t in tc]]), exact(tc)[None, :], rtol, atol) < 5)
     L = math.log(2.02e-5 / 0.05)
     t_star = 2 - math.sqrt(4 + 2 * (6 + L))
-    fine = hybrid.simulate(model, (-2.0, 2.0), method=method, rtol=RTOL, atol=1e-14, max_step=1.0)
+    fine = hybrid.simulate(model, (-2.0, 2.0), **solver(method), rtol=RTOL, atol=1e-14, max_step=1.0)
     (rec,) = records(fine, "low")
     assert rec.direction == -1
     assert rec.t == pytest.approx(t_star, abs=crossing_tol(2.02e-5 * (2 - t_star), scale=2.02e-5, atol=1e-14))
@@ -580,7 +580,7 @@ def test_callable_events_at_fixed_times(method):
     model = automaton(["y0", "y1"], [mode("m", {"y0": "-y0 - 5*y1", "y1": "y0 + y1"})],
                       x0={"y0": 0.0, "y1": 2.0},
                       events=[hybrid.Event("t - 1", name="one"), hybrid.Event("t - 1.5", name="one and a half")])
-    traj = hybrid.simulate(model, (0.0, 2.0), method=method, rtol=RTOL, atol=ATOL, max_step=0.1)
+    traj = hybrid.simulate(model, (0.0, 2.0), **solver(method), rtol=RTOL, atol=ATOL, max_step=0.1)
     (r1,), (r2,) = records(traj, "one"), records(traj, "one and a half")
     assert r1.t == pytest.approx(1.0, abs=locate_tol(1.0)) and r2.t == pytest.approx(1.5, abs=locate_tol(1.5))
     for r in (r1, r2):
@@ -601,7 +601,7 @@ def test_hidden_roots_of_a_cubic(method):
     """
     model = automaton(["y"], [mode("m", {"y": "3*t**2 + 12*t - 4"})], x0={"y": -120.0},
                       events=[hybrid.Event("y")])
-    traj = hybrid.simulate(model, (-8.0, 4.0), method=method, rtol=RTOL, atol=ATOL)
+    traj = hybrid.simulate(model, (-8.0, 4.0), **solver(method), rtol=RTOL, atol=ATOL)
     recs = records(traj, "y")
     assert [r.direction for r in recs] == [+1, -1, +1]
     for r, root, rate in zip(recs, (-6.0, -2.0, 2.0), (32.0, 16.0, 32.0)):

@@ -1,0 +1,127 @@
+"""The compiled path (``backend="compiled"``, hybrid.stepper) against hand-written ``solve_ivp``
+loops and against the scipy path, side by side in one process (docs/performance.md, "The
+compiled stepper"; issue 16's targets).
+
+    python benchmarks/compiled.py [--repeats 9] [--out results/compiled.json]
+
+* ball (40 bounces) and thermostat (1000 s), rtol 1e-9, atol 1e-12: the hand loops of
+  benchmarks/core.py with LSODA and with RK45 (the compiled stepper's method), and the compiled
+  path; per repeat each runs once, alternated; the speed-up is the median of the per-repeat
+  ratios hand / compiled; the errors are the largest event-time errors against the closed forms
+  (equal accuracy: RK45 by hand and compiled take the same steps).
+* navigation, 10 obstacles, 200 s (five scenes, seeds 1-5): the scipy path as shipped (LSODA on
+  CasADi's virtual machine), LSODA on compiled functions (``backend="c"``) and the compiled path;
+  the speed-up is the median over repeats of (sum over scenes, scipy path) / (sum, compiled).
+
+CPU seconds (``time.process_time``), medians; the first call of each (building and compiling) is
+made before the timing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+from core import hand_ball, hand_thermostat
+from tqdm import tqdm
+
+import hybrid
+from models import bouncing_ball, thermostat
+
+RTOL, ATOL = 1e-9, 1e-12
+
+
+def cpu(fn):
+    start = time.process_time()
+    out = fn()
+    return time.process_time() - start, out
+
+
+def error(times, exact) -> float:
+    n = min(len(times), len(exact))
+    return float(np.max(np.abs(np.asarray(times[:n]) - np.asarray(exact[:n]))))
+
+
+def small_models(repeats: int) -> list[dict]:
+    ball = bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0))
+    g, e, x0 = ball.params["g"], ball.params["e"], ball.initial["state"]["x"]
+    therm = thermostat.build()
+    cases = {
+        "ball (40 bounces)": (
+            lambda: [jp.t for jp in hybrid.simulate(ball, 100.0, backend="compiled", rtol=RTOL, atol=ATOL,
+                                                    max_jumps=40).jumps],
+            {m: (lambda m=m: hand_ball(e, g, x0, 40, m, RTOL, ATOL)) for m in ("LSODA", "RK45")},
+            bouncing_ball.impact_times(ball, 40)),
+        "thermostat (1000 s)": (
+            lambda: [jp.t for jp in hybrid.simulate(therm, 1000.0, backend="compiled", rtol=RTOL, atol=ATOL).jumps],
+            {m: (lambda m=m: hand_thermostat(therm.params, therm.initial["state"]["x"], 1000.0, m, RTOL, ATOL))
+             for m in ("LSODA", "RK45")},
+            thermostat.switch_times(therm, 247)),
+    }
+    rows = []
+    for name, (compiled_run, hands, exact) in cases.items():
+        compiled_run()
+        seconds = {"compiled": [], **{m: [] for m in hands}}
+        ratios = {m: [] for m in hands}
+        results = {}
+        for _ in tqdm(range(repeats), desc=name, leave=False):
+            t_compiled, results["compiled"] = cpu(compiled_run)
+            seconds["compiled"].append(t_compiled)
+            for m, hand in hands.items():
+                t_hand, results[m] = cpu(hand)
+                seconds[m].append(t_hand)
+                ratios[m].append(t_hand / t_compiled)
+        row = {"problem": name, "events": len(results["compiled"]),
+               "compiled_seconds": statistics.median(seconds["compiled"]),
+               "compiled_error": error(results["compiled"], exact)}
+        for m in hands:
+            row[f"hand_{m}_seconds"] = statistics.median(seconds[m])
+            row[f"hand_{m}_error"] = error(results[m], exact)
+            row[f"speedup_vs_hand_{m}"] = statistics.median(ratios[m])
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    return rows
+
+
+def navigation(repeats: int) -> dict:
+    from models.navigation import model as nav, scenario as scenarios
+
+    models = [nav.build(scenarios.random_scenario(10, seed)) for seed in range(1, 6)]
+    configurations = {"scipy path": {}, "compiled functions": {"backend": "c"}, "compiled": {"backend": "compiled"}}
+    for options in configurations.values():
+        for model in models:
+            hybrid.simulate(model, 200.0, max_jumps=10**6, **options)
+    totals = {name: [] for name in configurations}
+    for _ in tqdm(range(repeats), desc="navigation", leave=False):
+        for name, options in configurations.items():
+            totals[name].append(sum(cpu(lambda m=m: hybrid.simulate(m, 200.0, max_jumps=10**6, **options))[0]
+                                    for m in models))
+    jumps = {name: [len(hybrid.simulate(m, 200.0, max_jumps=10**6, **options).jumps) for m in models]
+             for name, options in configurations.items()}
+    row = {"problem": "navigation, 10 obstacles, 5 scenes", "jumps": jumps["compiled"],
+           "scipy_jumps": jumps["scipy path"],
+           **{f"{name.replace(' ', '_')}_seconds": statistics.median(v) for name, v in totals.items()},
+           "speedup_vs_scipy_path": statistics.median(a / b for a, b in zip(totals["scipy path"], totals["compiled"])),
+           "speedup_vs_compiled_functions": statistics.median(a / b for a, b in zip(totals["compiled functions"],
+                                                                                 totals["compiled"]))}
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=9)
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args()
+    result = {"repeats": args.repeats, "rtol": RTOL, "atol": ATOL, "rows": small_models(args.repeats),
+              "navigation": navigation(max(3, args.repeats // 3))}
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()

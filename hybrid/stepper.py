@@ -1,0 +1,258 @@
+"""The compiled path, ``simulate(..., backend="compiled")``: a flow interval integrated in C.
+
+The stepper (hybrid/csrc/stepper.c) is the Dormand-Prince 5(4) pair with scipy's ``RK45`` rules
+(same tableau, initial step, error norm and step-size control, same quartic dense output), so a
+run takes the steps scipy's RK45 takes, to rounding.  After each accepted step it calls the
+mode's per-step check, generated as C by CasADi with the other per-step functions
+(hybrid.native) and called through its function pointer; a step the check does not flag is
+finished in C (what hybrid/flows.py does with it: the check's previous state, the sample into a
+buffer; no guard holds at its end and no event expression changes sign in it, which is why the
+check let it pass).  Control comes back to Python at a flagged step, which the scanner of the
+scipy path (hybrid.locate) scans and locates on the step's dense output, its root finder
+(Brent's method, :meth:`ModeStepper.root`) running in C; at the buffer's end (every
+``CAPACITY`` steps: the progress bar and ``time_limit`` are served there), at the interval's
+end, and on failure.  Jumps, resets, policies and every decision are the scipy path's own code.
+
+The library is compiled once per version of the C file into the cache folder of hybrid.native
+and loaded with ctypes; without a compiler :func:`library` raises NativeUnavailable, and
+``simulate`` falls back to the scipy path (scipy's RK45, the same method) with a warning.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import numpy as np
+# scipy's own dense output of an RK45 step: hybrid.interpolant evaluates it fast, as on the scipy path
+from scipy.integrate._ivp.rk import RkDenseOutput
+
+from .flows import CRAWL_STEPS
+from .native import NativeUnavailable, source_library
+
+SOURCE = Path(__file__).with_name("csrc") / "stepper.c"
+FINISHED, EXAMINE, FULL, TOO_SMALL, CRAWLING = range(5)
+#: Steps per call into C at most (the progress bar and time_limit are looked at between calls).
+CAPACITY = 256
+
+_POINTERS = ("flow", "check", "values", "arg", "res", "iw", "w", "z", "prev", "current", "status",
+             "g", "y", "f", "y_old", "K", "Q", "y_new", "scratch", "ts", "ys", "qs")
+_INTS = ("n", "m", "capacity", "store_dense", "count", "crawling", "crawl_steps")
+_LONGS = ("nfev", "steps", "steps_left")
+_DOUBLES = ("t", "t_old", "h_abs", "t_bound", "rtol", "atol", "max_step", "crawl")
+
+
+class Context(ctypes.Structure):
+    """The C struct ``Context`` of stepper.c, field for field."""
+    _fields_ = ([(name, ctypes.c_void_p) for name in _POINTERS] + [(name, ctypes.c_int) for name in _INTS]
+                + [(name, ctypes.c_longlong) for name in _LONGS] + [(name, ctypes.c_double) for name in _DOUBLES])
+
+
+_LIBRARY: ctypes.CDLL | None = None
+
+
+def library() -> ctypes.CDLL:
+    """The stepper's shared library (compiled on first use; NativeUnavailable without a compiler)."""
+    global _LIBRARY
+    if _LIBRARY is None:
+        path = source_library(SOURCE)
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError as exc:
+            raise NativeUnavailable(f"the compiled stepper {path} could not be loaded: {exc}") from None
+        lib.hybrid_flow.argtypes = [ctypes.POINTER(Context), ctypes.c_int]
+        lib.hybrid_flow.restype = ctypes.c_int
+        lib.hybrid_initial_step.argtypes = [ctypes.POINTER(Context), ctypes.c_int]
+        lib.hybrid_initial_step.restype = ctypes.c_double
+        lib.hybrid_dense.argtypes = [ctypes.POINTER(Context)]
+        lib.hybrid_dense.restype = None
+        lib.hybrid_root.argtypes = [ctypes.POINTER(Context), ctypes.c_int, ctypes.c_int] + [ctypes.c_double] * 6
+        lib.hybrid_root.restype = ctypes.c_double
+        _LIBRARY = lib
+    return _LIBRARY
+
+
+def _address(lib: ctypes.CDLL, symbol: str) -> int:
+    return ctypes.cast(getattr(lib, symbol), ctypes.c_void_p).value
+
+
+def _work(lib: ctypes.CDLL, symbol: str) -> tuple[int, int, int, int]:
+    sizes = [ctypes.c_longlong(0) for _ in range(4)]
+    getattr(lib, f"{symbol}_work")(*[ctypes.byref(s) for s in sizes])
+    return tuple(int(s.value) for s in sizes)
+
+
+class ModeStepper:
+    """The C context of one mode: its compiled functions' addresses and the arrays the stepper
+    works in (kept here, so that they live as long as the context points to them)."""
+
+    def __init__(self, rt, view, z: np.ndarray, nc: int, store_dense: bool) -> None:
+        lib = library()
+        functions = view.symbols
+        model = ctypes.CDLL(str(view.library))
+        names = {"flow": f"flow:{rt.name}", "check": f"step_check:{rt.name}", "values": f"relation_values:{rt.name}"}
+        self.lib, self.model = lib, model
+        sizes = np.max([_work(model, functions[key]) for key in names.values()], axis=0)
+        n, m = max(nc, 1), rt.m
+        self.arrays = arrays = {
+            "arg": np.zeros(max(int(sizes[0]), 2), dtype=np.uintp), "res": np.zeros(max(int(sizes[1]), 2), dtype=np.uintp),
+            "iw": np.zeros(max(int(sizes[2]), 1), dtype=np.int64), "w": np.zeros(max(int(sizes[3]), 1)),
+            "g": np.zeros(max(m, 1)),
+"y": np.zeros(n), "f": np.zeros(n),
+            "y_old": np.zeros(n), "K": np.zeros(7 * n), "Q": np.zeros(4 * n), "y_new": np.zeros(n),
+            "scratch": np.zeros(n), "ts": np.zeros(CAPACITY), "ys": np.zeros(CAPACITY * max(nc, 1)),
+            "qs": np.zeros(CAPACITY * 4 * n if store_dense else 1)}
+        self.ctx = ctx = Context()
+        for name, array in arrays.items():
+            setattr(ctx, name, array.ctypes.data)
+        ctx.flow = _address(model, functions[names["flow"]])
+        ctx.z = z.ctypes.data
+        if m:
+            ctx.check = _address(model, functions[names["check"]])
+            ctx.values = _address(model, functions[names["values"]])
+            current, status = rt.check.results
+            self.buffers = (rt.prev, current, status)
+            ctx.prev, ctx.current, ctx.status = rt.prev.ctypes.data, current.ctypes.data, status.ctypes.data
+        ctx.n, ctx.m = n, m
+        ctx.capacity, ctx.store_dense = CAPACITY, int(store_dense)
+        self.ref = ctypes.byref(ctx)
+        self.located: tuple[float, float] | None = None
+        self.n, self.nc = n, nc
+        self.y, self.f, self.y_old, self.Q = arrays["y"], arrays["f"], arrays["y_old"], arrays["Q"]
+        self.ts, self.ys, self.qs = arrays["ts"], arrays["ys"], arrays["qs"]
+
+    def initial_step(self) -> float:
+        return float(self.lib.hybrid_initial_step(self.ref, self.nc))
+
+    def run(self) -> int:
+        self.located = None
+        return int(self.lib.hybrid_flow(self.ref, self.nc))
+
+    def dense_of_last(self) -> RkDenseOutput:
+        """The dense output of the step just taken (t_old to t); :meth:`root` finds zeros on it."""
+        self.lib.hybrid_dense(self.ref)
+        self.located = (self.ctx.t_old, self.ctx.t)
+        return RkDenseOutput(self.ctx.t_old, self.ctx.t, self.y_old.copy(), self.Q.reshape(self.n, 4).copy())
+
+    def root(self, k: int, t_a: float, t_b: float, g_a: float, g_b: float, xtol: float, rtol: float) -> float | None:
+        """A zero of relation k in [t_a, t_b] on the last step's dense output (Brent's method in
+        C, as scipy's brentq with these tolerances), or None when [t_a, t_b] is not in that step."""
+        step = self.located
+        if step is None or not (step[0] <= t_a and t_b <= step[1]):
+            return None
+        return float(self.lib.hybrid_root(self.ref, self.nc, k, t_a, t_b, g_a, g_b, xtol, rtol))
+
+    def dense_of_sample(self, k: int, t_old: float, y_old: np.ndarray) -> RkDenseOutput:
+        """The dense output of the buffer's k-th step, which started at (t_old, y_old)."""
+        n = self.n
+        return RkDenseOutput(t_old, float(self.ts[k]), y_old, self.qs[4 * n * k:4 * n * (k + 1)].reshape(n, 4).copy())
+
+
+class CompiledFlow:
+    """A mixin of hybrid.run.Run (beside hybrid.flows.Flows, whose helpers it uses): the flow
+    interval on the compiled stepper."""
+
+    def flow_compiled(self, rt, t: float, x: np.ndarray, j: int, disarmed: int | None, start: np.ndarray):
+        """hybrid.flows.Flows.flow on the compiled stepper: the same arguments and outcome."""
+        nc, nd, z = self.nc, self.nd, self.z
+        segment, y0, discrete, early = self.start_flow(rt, t, x, j, disarmed)
+        if early is not None:
+            return early
+        stepper = rt.stepper
+        if stepper is None:
+            stepper = rt.stepper = ModeStepper(rt, self.comp, z, nc, self.dense_output or self.t_eval is not None)
+        ctx = stepper.ctx
+        ctx.t, ctx.t_bound = t, self.horizon
+        stepper.y[:] = y0
+        stepper.f[:] = self.start_rate
+        ctx.rtol, ctx.atol, ctx.max_step = self.options["rtol"], self.options["atol"], self.options["max_step"]
+        ctx.crawl, ctx.crawl_steps, ctx.crawling = self.crawl_length(), CRAWL_STEPS, 0
+        ctx.nfev, ctx.steps = 1, 0
+        counts = self.counts
+        base = counts["steps"]
+        ctx.steps_left = self.max_steps - base if self.max_steps is not None else -1
+        options = self.solver_options(rt, t)
+        ctx.h_abs = options["first_step"] if "first_step" in options else stepper.initial_step()
+        if rt.m:
+            self.load(t, x)
+            rt.prev[0] = t
+            rt.prev[4:] = start
+            rt.Z[:] = z
+        keep = self.dense_output or self.t_eval is not None
+        t_last, y_last = t, y0.copy()
+        mode, rec = self.mode, self.rec
+        while True:
+            code = stepper.run()
+            count = ctx.count
+            counts["steps"] = base + ctx.steps
+            if count:
+                ts = stepper.ts[:count]
+                ys = stepper.ys[:count * nc].reshape(count, nc)
+                if keep:
+                    for k in range(count):
+                        dense = stepper.dense_of_sample(k, t_last, y_last)
+                        self.finish_segment(segment, dense, float(ts[k]))
+                        self.record_flow(t_last, float(ts[k]), dense, ys[k].copy(), j, discrete)
+                        t_last = float(ts[k])
+                        y_last = ys[k].copy() if nc else y_last
+                else:
+                    segment.t_end = float(ts[-1])
+                    rec.t.extend(ts.tolist())
+                    rec.j.extend([j] * count)
+                    rec.mode.extend([mode] * count)
+                    block = np.empty((count, nc + nd))
+                    block[:, :nc] = ys
+                    block[:, nc:] = discrete
+                    rec.x.extend(block)
+                    t_last = float(ts[-1])
+                    if nc:
+                        y_last = block[-1, :nc].copy()
+            if count:
+                # The check flags every step at whose end a guard may hold: after a step it did
+                # not flag, the held-back transition's guard is false, and it is released (what
+                # hybrid.flows.Flows.examine does on such a step).
+                disarmed = None
+            if code == EXAMINE:
+                counts["nfev"] += ctx.nfev
+                ctx.nfev = 0
+                t_new, y_new = ctx.t, stepper.y[:nc].copy()
+                y_prev = stepper.y_old[:nc].copy()
+                if self.max_steps is not None or self.time_limit is not None:
+                    self.watch(ctx.t_old, t_new, y_new, discrete, None)
+                outcome, disarmed, dense = self.examine(rt, segment, ctx.t_old, y_prev, t_new, y_new, discrete,
+                                                        disarmed, stepper.dense_of_last, j, checked=True)
+                if outcome is not None:
+                    return outcome
+                if keep:
+                    dense = dense or stepper.dense_of_last()
+                    self.finish_segment(segment, dense, t_new)
+                    self.record_flow(ctx.t_old, t_new, dense, y_new, j, discrete)
+                else:
+                    segment.t_end = t_new
+                    rec.add(t_new, j, mode, np.concatenate([y_new, discrete]))
+                t_last, y_last = t_new, stepper.y.copy()
+                if t_new < self.horizon:
+                    continue
+                code = FINISHED
+            counts["nfev"] += ctx.nfev
+            ctx.nfev = 0
+            if self.progress is not None:
+                self.progress.update(self.sign * (self.real(ctx.t) - self.real(self.t0)) - self.progress.n)
+            if code == FINISHED:
+                return ctx.t, np.concatenate([stepper.y[:nc], discrete]), disarmed, "t_final", None
+            state = np.concatenate([stepper.y[:nc], discrete])
+            if code == FULL:
+                if self.time_limit is not None:
+                    self.watch(ctx.t_old, ctx.t, stepper.y[:nc], discrete, None)
+                continue
+            if code == TOO_SMALL:
+                self.load(ctx.t, state)
+                values = rt.flow()
+                what = (f"the flow of mode '{self.mode}' is not finite" if not np.all(np.isfinite(values))
+                        else f"the ODE solver failed in mode '{self.mode}': Required step size is less than "
+                             f"spacing between numbers.")
+                raise self.fail(what, ctx.t, state)
+            if code == CRAWLING:
+                raise self.fail(self.crawl_message(ctx.t - ctx.t_old, "the compiled Dormand-Prince stepper"), ctx.t,
+                                state)
+            raise AssertionError(f"unknown return code {code} of the compiled stepper")
