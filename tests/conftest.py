@@ -14,7 +14,14 @@ def pytest_addoption(parser):
     parser.addoption("--run-slow", action="store_true", help="also run long campaigns and benchmarks")
 
 
+# A compiled run that silently fell back to scipy would pass every comparison with scipy: the
+# fallback's warning fails the test (tests that expect it catch it with pytest.warns).
+FALLBACK = pytest.mark.filterwarnings("error:simulate. backend='(c|compiled)' is not available:RuntimeWarning")
+
+
 def pytest_collection_modifyitems(config, items):
+    for item in items:
+        item.add_marker(FALLBACK)
     if config.getoption("--run-slow"):
         return
     skip = pytest.mark.skip(reason="slow: run with --run-slow")

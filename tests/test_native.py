@@ -11,6 +11,7 @@ import pytest
 
 import hybrid
 from hybrid import native
+from hybrid.compile import compiled
 from models import bouncing_ball, thermostat
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler on this machine")
@@ -22,6 +23,8 @@ needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler 
 def test_compiled_functions_give_the_same_run_bit_for_bit(build, t_final, tmp_path, monkeypatch):
     monkeypatch.setenv("HYBRID_CACHE", str(tmp_path))
     model = build()
+    # the compiled functions of this structure may have been loaded by another test from elsewhere
+    monkeypatch.setattr(compiled(model), "_native", None)
     vm = hybrid.simulate(model, t_final)
     c = hybrid.simulate(model, t_final, backend="c")
     assert len(vm.jumps) > 5 and [jp.t for jp in vm.jumps] == [jp.t for jp in c.jumps]

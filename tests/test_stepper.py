@@ -20,10 +20,9 @@ from hybrid import native
 from hybrid.errors import SimulationError
 from models import bouncing_ball, thermostat
 
-# A run that fell back to scipy (the library failed to build) would pass every comparison here:
-# the warning it gives is an error.
-pytestmark = [pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler on this machine"),
-              pytest.mark.filterwarnings("error:simulate. backend='compiled' is not available:RuntimeWarning")]
+# (tests/conftest.py makes the fallback's warning an error: a run that fell back to scipy would pass
+# every comparison here)
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler on this machine")
 
 
 def decay(rate: float = 1.0) -> hybrid.Automaton:

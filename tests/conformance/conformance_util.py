@@ -34,8 +34,11 @@ before the exact boundary: ``guard_tol``; and the state at a jump lies within
 from __future__ import annotations
 
 import math
+import os
+import shutil
 
 import numpy as np
+import pytest
 
 import hybrid
 
@@ -44,8 +47,13 @@ METHODS = ["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA", "compiled"]
 
 
 def solver(method: str) -> dict:
-    """The keyword arguments of ``hybrid.simulate`` that select a stepper of METHODS."""
-    return {"backend": "compiled"} if method == "compiled" else {"method": method}
+    """The keyword arguments of ``hybrid.simulate`` that select a stepper of METHODS (the
+    compiled one is skipped on a machine without a C compiler)."""
+    if method != "compiled":
+        return {"method": method}
+    if shutil.which(os.environ.get("CC") or "cc") is None:
+        pytest.skip("no C compiler on this machine")
+    return {"backend": "compiled"}
 RTOL, ATOL = 1e-10, 1e-12
 EPS = float(np.finfo(float).eps)
 EVENT_TOL = 64 * EPS        # simulate's default event_tol, relative (docs/semantics.md)
