@@ -379,11 +379,18 @@ class Compiled:
             points = DEFAULT_SCAN_POINTS
             functions.update({f"step_scan:{mode}": densified(self.step_scan(mode, points)) for mode in self.flow
                               if 0 < len(self.analysis.modes[mode].relations) <= crossing.SPLIT_RELATIONS})
+            # A mode of many relations: its scan maps the relation state (compiled above) over the
+            # points and one interval's tests over the intervals; the tests are compiled alone.
+            functions.update({f"scan_interval:{mode}": crossing.scan_interval(self.relation_state[mode],
+                                                                             self.condition_sets[mode])
+                              for mode in self.flow if crossing.split(len(self.analysis.modes[mode].relations))})
             built, library, symbols = native(functions)
             self._native = NativeView(self, {kind: {mode: built[f"{kind}:{mode}"] for mode in self.flow}
                                              for kind in kinds}, library, symbols)
             self._native.scans = {(mode, points): built[f"step_scan:{mode}"] for mode in self.flow
                                   if f"step_scan:{mode}" in built}
+            self._native.intervals = {mode: built[f"scan_interval:{mode}"] for mode in self.flow
+                                      if f"scan_interval:{mode}" in built}
         return self._native
 
     def reset(self, number: int) -> ca.Function:
@@ -427,6 +434,9 @@ class NativeView:
         self._comp = comp
         # the library file and each function's symbol in it ("kind:mode"), for hybrid.stepper
         self.library, self.symbols = library, symbols
+        self.scans: dict = {}
+        self.intervals: dict = {}
+        self._mapped: dict = {}
         for kind, by_mode in functions.items():
             setattr(self, kind, by_mode)
 
@@ -434,8 +444,17 @@ class NativeView:
         return getattr(self._comp, name)
 
     def step_scan(self, mode: str, points: int) -> ca.Function:
-        """The compiled scan on the default number of points, else the Compiled's own."""
-        return self.scans.get((mode, points)) or self._comp.step_scan(mode, points)
+        """The compiled scan on the default number of points; in a mode of many relations the
+        scan of compiled relation states and tests; else the Compiled's own."""
+        if (mode, points) in self.scans:
+            return self.scans[mode, points]
+        if mode in self.intervals:
+            key = (mode, points)
+            if key not in self._mapped:
+                self._mapped[key] = crossing.step_scan(self.relation_state[mode], self.condition_sets[mode],
+                                                       self.analysis.z.shape[0], points, self.intervals[mode])
+            return self._mapped[key]
+        return self._comp.step_scan(mode, points)
 
 
 def relation_index(info: ModeInfo) -> dict[int, int]:

@@ -383,19 +383,27 @@ def step_flagged(conditions: Conditions, nz: int) -> ca.Function:
     return ca.Function("step_flagged", [prev, cur, z], [outputs])
 
 
-def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int) -> ca.Function:
+def scan_interval(state: ca.Function, conditions: Conditions) -> ca.Function:
+    """One interval's tests of a mode of many relations (:func:`split`), on its ends' relation
+    states: what :func:`step_scan` maps over the intervals."""
+    n_state = state.size1_out(0)
+    t_a, t_b, tols = ca.SX.sym("t_a"), ca.SX.sym("t_b"), ca.SX.sym("tols", 3)
+    R_a, R_b = ca.SX.sym("R_a", n_state), ca.SX.sym("R_b", n_state)
+    return ca.Function("scan_interval", [t_a, R_a, t_b, R_b, tols], list(conditions.interval(t_a, R_a, t_b, R_b, tols)))
+
+
+def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int,
+              interval: ca.Function | None = None) -> ca.Function:
     """See the module docstring.  A mode of many relations (:func:`split`) gets one
     interval's tests ``map``-ped over the intervals, on the relation state ``map``-ped over
     the points, without a common-subexpression pass: a pass over all points at once grows
     faster than linearly with the relations (4.4 s of a 300-transition family's 5.9 s
     build), and the tests share little (their inputs are the states).  A small mode gets one
-    flat function, cheaper to call (12 µs against 35 µs on the ball)."""
+    flat function, cheaper to call (12 µs against 35 µs on the ball).  ``interval``: the
+    tests of one interval (:func:`scan_interval`), for a mode of many relations."""
     if split(conditions.kinds.m):
-        n_state = state.size1_out(0)
-        t_a, t_b, tols = ca.SX.sym("t_a"), ca.SX.sym("t_b"), ca.SX.sym("tols", 3)
-        R_a, R_b = ca.SX.sym("R_a", n_state), ca.SX.sym("R_b", n_state)
-        interval = ca.Function("scan_interval", [t_a, R_a, t_b, R_b, tols],
-                               list(conditions.interval(t_a, R_a, t_b, R_b, tols)))
+        # (``state`` and ``interval`` may be compiled functions: hybrid.compile.NativeView)
+        interval = interval or scan_interval(state, conditions)
         Z, tol = ca.MX.sym("Z", nz, points), ca.MX.sym("tols", 3)
         R = state.map(points)(Z, ca.repmat(tol, 1, points))
         tests = interval.map(points - 1)(Z[0, :-1], R[:, :-1], Z[0, 1:], R[:, 1:], ca.repmat(tol, 1, points - 1))

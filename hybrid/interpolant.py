@@ -73,3 +73,72 @@ def scalar_interpolant(dense) -> Callable[[float], np.ndarray]:
     except AttributeError:  # another scipy layout: fall back to the public call
         pass
     return lambda t: np.asarray(dense(t)).reshape(-1)
+
+
+def points_interpolant(dense) -> Callable[[np.ndarray], np.ndarray]:
+    """``y(ts)`` (states by rows, times by columns, as ``dense(ts)``) for an array of times: the
+    in-step scan's points.  The Runge-Kutta and Radau interpolants get the powers of the
+    normalised times by one broadcast power instead of scipy's ``np.tile`` and ``np.cumprod``
+    (the same polynomial; tests/test_interpolant.py); the others are called.
+
+    >>> import numpy as np
+    >>> from scipy.integrate import RK45
+    >>> solver = RK45(lambda t, y: -y, 0.0, np.array([1.0, 2.0]), 1.0)
+    >>> _ = solver.step()
+    >>> dense = solver.dense_output()
+    >>> ts = np.linspace(dense.t_old, dense.t, 5)
+    >>> bool(np.allclose(points_interpolant(dense)(ts), dense(ts), rtol=1e-15, atol=0.0))
+    True
+    """
+    kind = type(dense)
+    if kind is RkDenseOutput or kind is RadauDenseOutput:
+        try:
+            t_old, h, y_old, Q = float(dense.t_old), float(dense.h), dense.y_old, dense.Q
+        except AttributeError:  # another scipy layout
+            return lambda ts: np.asarray(dense(ts))
+        scale = h if kind is RkDenseOutput else 1.0
+        powers = np.arange(1, Q.shape[1] + 1, dtype=float)[:, None]
+
+        def many(ts: np.ndarray) -> np.ndarray:
+            return scale * (Q @ (((ts - t_old) / h)[None, :] ** powers)) + y_old[:, None]
+
+        return many
+    return lambda ts: np.asarray(dense(ts))
+
+
+def steps_at(interpolants: list, which: np.ndarray, ts: np.ndarray) -> np.ndarray:
+    """The states at times ``ts`` (one row each), ``ts[i]`` in the step of ``interpolants[which[i]]``:
+    a flow interval's dense outputs evaluated at once.  Runge-Kutta interpolants of one order
+    (all of a run's RK45 steps) go through one vectorised polynomial; any other mix step by step.
+
+    >>> import numpy as np
+    >>> from scipy.integrate import RK45
+    >>> solver, dense = RK45(lambda t, y: -y, 0.0, np.array([1.0]), 2.0), []
+    >>> while solver.status == "running":
+    ...     _ = solver.step()
+    ...     dense.append(solver.dense_output())
+    >>> ts = np.array([0.1, 0.7, 1.9])
+    >>> which = np.array([next(k for k, d in enumerate(dense) if d.t_old <= t <= d.t) for t in ts])
+    >>> scipy_values = [dense[k](t)[0] for k, t in zip(which, ts)]
+    >>> bool(np.allclose(steps_at(dense, which, ts)[:, 0], scipy_values, rtol=1e-14, atol=0.0))
+    True
+    """
+    used = np.unique(which)
+    chosen = [interpolants[k] for k in used]
+    if chosen and all(type(d) is RkDenseOutput for d in chosen) and len({d.Q.shape for d in chosen}) == 1:
+        position = np.searchsorted(used, which)
+        t_old = np.array([float(d.t_old) for d in chosen])[position]
+        h = np.array([float(d.h) for d in chosen])[position]
+        Q = np.stack([d.Q for d in chosen])[position]              # (points, n, order + 1)
+        y_old = np.stack([d.y_old for d in chosen])[position]      # (points, n)
+        powers = np.arange(1, Q.shape[2] + 1, dtype=float)
+        p = ((ts - t_old) / h)[:, None] ** powers[None, :]          # (points, order + 1)
+        return h[:, None] * np.einsum("pnk,pk->pn", Q, p) + y_old
+    rows = None
+    for k in used:
+        sel = which == k
+        values = np.asarray(interpolants[k](ts[sel])).reshape(-1, int(sel.sum())).T
+        if rows is None:
+            rows = np.empty((len(ts), values.shape[1]))
+        rows[sel] = values
+    return rows if rows is not None else np.empty((0, 0))

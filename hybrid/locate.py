@@ -28,7 +28,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy import optimize
 
-from .interpolant import scalar_interpolant
+from .interpolant import points_interpolant, scalar_interpolant
 from .runtime import EPS, ModeRuntime, finite
 
 TINY = 5e-324
@@ -90,6 +90,7 @@ class Scanner:
 
     def __init__(self, run) -> None:
         self.run = run
+        self.points_of = None  # (dense output, its interpolant at many points): refinements reuse it
 
     def step(self, rt: ModeRuntime, dense, t_a: float, y_a: np.ndarray, t_b: float, y_b: np.ndarray, discrete: np.ndarray, disarmed: int | None, resolved: bool = True):
         """Returns (t, y, disarmed, stop, enabled) of what fires first in the step, or
@@ -127,7 +128,9 @@ class Scanner:
         Z[0, 1:1 + nc] = y_a
         Z[-1, 1:1 + nc] = y_b
         if rt.samples:
-            Z[1:-1, 1:1 + nc] = np.asarray(dense(ts[1:-1])).reshape(-1, rt.samples)[:nc].T
+            if self.points_of is None or self.points_of[0] is not dense:
+                self.points_of = (dense, points_interpolant(dense))
+            Z[1:-1, 1:1 + nc] = self.points_of[1](ts[1:-1]).reshape(-1, rt.samples)[:nc].T
         rt.scan()
         run.counts["scans"] += 1
         R, changed, hidden, uncertified, status = rt.scan_views
@@ -248,7 +251,8 @@ class Scanner:
         found: dict[int, float] = {}
         g_a, g_b = R_a[:m], R_b[:m]
         signs = run.event_signs(rt)
-        # On the compiled path the root finder runs in C on the step's dense output (hybrid.stepper).
+        # On the compiled path the crossing is found in C on the step's dense output, the same three
+        # stages (hybrid.stepper.ModeStepper.crossing).
         stepper = rt.stepper if run.backend == "compiled" else None
         xtol = max(2.0 * EPS * max(abs(t_a), abs(t_b)), TINY)
         for k in np.nonzero(changed)[0]:
@@ -283,11 +287,14 @@ class Scanner:
             def f_value(time: float, k=k) -> float:
                 return value(time)[k]
 
-            root = None if stepper is None else stepper.root(k, t_a, t_b, float(g_a[k]), float(g_b[k]), xtol, 4 * EPS)
-            if root is None:
+            located = None if stepper is None else stepper.crossing(k, t_a, t_b, float(g_a[k]), float(g_b[k]), xtol,
+                                                                    4 * EPS, float(side_b))
+            if located is not None:
+                root, ys[located[0]] = located
+            else:
                 root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS)
-            root = far_side(f, root, t_b, side_b)
-            root = first_far(f, root, max(t_a, root - xtol - 8.0 * EPS * abs(root)), side_b)
+                root = far_side(f, root, t_b, side_b)
+                root = first_far(f, root, max(t_a, root - xtol - 8.0 * EPS * abs(root)), side_b)
             crossings.append((root, k, side_b))
             found[k] = root
         crossings.sort()

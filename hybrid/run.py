@@ -152,12 +152,13 @@ class Run(Flows, CompiledFlow):
         if analysis.deadline_slots and self.sign < 0:
             raise ModelError("simulate: a backward run of an automaton with non-urgent transitions is not "
                              "supported (when a may transition fires is chosen forward in time)")
-        self.runtime = {name: ModeRuntime(info, comp, self.z, self.event_tol, self.event_samples, float(rtol),
-                                          float(np.max(atol)))
-                        for name, info in analysis.modes.items()}
+        # A mode's evaluators are made when the run first enters it (a navigation run visits a few of
+        # its modes; making all of them cost 8 % of a campaign's run).
+        self.runtime = _Runtimes(lambda name: ModeRuntime(analysis.modes[name], comp, self.z, self.event_tol,
+                                                          self.event_samples, float(rtol), float(np.max(atol))))
         self.x = self._initial_state(x0)
         self.mode = mode or automaton.initial["mode"]
-        if self.mode not in self.runtime:
+        if self.mode not in analysis.modes:
             raise ModelError(f"simulate: mode '{self.mode}' does not exist")
         self.rec = Recorder(automaton.all_states)
         self.scanner = Scanner(self)
@@ -508,6 +509,18 @@ class Run(Flows, CompiledFlow):
             post[self.nc:] = rounded
         self.rec.jumps.append(Jump(float(t), j, tr.source, tr.target, tr.name, self.rec.named(x), self.rec.named(post)))
         return post
+
+
+class _Runtimes(dict):
+    """Mode name -> its ModeRuntime, made on first use."""
+
+    def __init__(self, make) -> None:
+        super().__init__()
+        self.make = make
+
+    def __missing__(self, name: str) -> ModeRuntime:
+        runtime = self[name] = self.make(name)
+        return runtime
 
 
 def _mirrored(seg: Segment) -> Segment:

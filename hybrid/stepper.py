@@ -9,7 +9,7 @@ finished in C (what hybrid/flows.py does with it: the check's previous state, th
 buffer; no guard holds at its end and no event expression changes sign in it, which is why the
 check let it pass).  Control comes back to Python at a flagged step, which the scanner of the
 scipy path (hybrid.locate) scans and locates on the step's dense output, its root finder
-(Brent's method, :meth:`ModeStepper.root`) running in C; at the buffer's end (every
+(Brent's method, :meth:`ModeStepper.crossing`) running in C; at the buffer's end (every
 ``CAPACITY`` steps: the progress bar and ``time_limit`` are served there), at the interval's
 end, and on failure.  Jumps, resets, policies and every decision are the scipy path's own code.
 
@@ -35,8 +35,8 @@ FINISHED, EXAMINE, FULL, TOO_SMALL, CRAWLING = range(5)
 #: Steps per call into C at most (the progress bar and time_limit are looked at between calls).
 CAPACITY = 256
 
-_POINTERS = ("flow", "check", "values", "arg", "res", "iw", "w", "z", "prev", "current", "status",
-             "g", "y", "f", "y_old", "K", "Q", "y_new", "scratch", "ts", "ys", "qs")
+_POINTERS = ("flow", "check", "values", "state", "arg", "res", "iw", "w", "z", "prev", "current", "status",
+             "g", "R", "tols", "y", "f", "y_old", "K", "Q", "y_new", "scratch", "ts", "ys", "qs")
 _INTS = ("n", "m", "capacity", "store_dense", "count", "crawling", "crawl_steps")
 _LONGS = ("nfev", "steps", "steps_left")
 _DOUBLES = ("t", "t_old", "h_abs", "t_bound", "rtol", "atol", "max_step", "crawl")
@@ -66,8 +66,8 @@ def library() -> ctypes.CDLL:
         lib.hybrid_initial_step.restype = ctypes.c_double
         lib.hybrid_dense.argtypes = [ctypes.POINTER(Context)]
         lib.hybrid_dense.restype = None
-        lib.hybrid_root.argtypes = [ctypes.POINTER(Context), ctypes.c_int, ctypes.c_int] + [ctypes.c_double] * 6
-        lib.hybrid_root.restype = ctypes.c_double
+        lib.hybrid_crossing.argtypes = [ctypes.POINTER(Context), ctypes.c_int, ctypes.c_int] + [ctypes.c_double] * 7
+        lib.hybrid_crossing.restype = ctypes.c_double
         _LIBRARY = lib
     return _LIBRARY
 
@@ -90,14 +90,15 @@ class ModeStepper:
         lib = library()
         functions = view.symbols
         model = ctypes.CDLL(str(view.library))
-        names = {"flow": f"flow:{rt.name}", "check": f"step_check:{rt.name}", "values": f"relation_values:{rt.name}"}
+        names = {"flow": f"flow:{rt.name}", "check": f"step_check:{rt.name}", "values": f"relation_values:{rt.name}",
+                 "state": f"relation_state:{rt.name}"}
         self.lib, self.model = lib, model
         sizes = np.max([_work(model, functions[key]) for key in names.values()], axis=0)
         n, m = max(nc, 1), rt.m
         self.arrays = arrays = {
             "arg": np.zeros(max(int(sizes[0]), 2), dtype=np.uintp), "res": np.zeros(max(int(sizes[1]), 2), dtype=np.uintp),
             "iw": np.zeros(max(int(sizes[2]), 1), dtype=np.int64), "w": np.zeros(max(int(sizes[3]), 1)),
-            "g": np.zeros(max(m, 1)),
+            "g": np.zeros(max(m, 1)), "R": np.zeros(max(7 * m, 1)), "tols": rt.tol_in,
 "y": np.zeros(n), "f": np.zeros(n),
             "y_old": np.zeros(n), "K": np.zeros(7 * n), "Q": np.zeros(4 * n), "y_new": np.zeros(n),
             "scratch": np.zeros(n), "ts": np.zeros(CAPACITY), "ys": np.zeros(CAPACITY * max(nc, 1)),
@@ -110,6 +111,7 @@ class ModeStepper:
         if m:
             ctx.check = _address(model, functions[names["check"]])
             ctx.values = _address(model, functions[names["values"]])
+            ctx.state = _address(model, functions[names["state"]])
             current, status = rt.check.results
             self.buffers = (rt.prev, current, status)
             ctx.prev, ctx.current, ctx.status = rt.prev.ctypes.data, current.ctypes.data, status.ctypes.data
@@ -134,13 +136,30 @@ class ModeStepper:
         self.located = (self.ctx.t_old, self.ctx.t)
         return RkDenseOutput(self.ctx.t_old, self.ctx.t, self.y_old.copy(), self.Q.reshape(self.n, 4).copy())
 
-    def root(self, k: int, t_a: float, t_b: float, g_a: float, g_b: float, xtol: float, rtol: float) -> float | None:
-        """A zero of relation k in [t_a, t_b] on the last step's dense output (Brent's method in
-        C, as scipy's brentq with these tolerances), or None when [t_a, t_b] is not in that step."""
+    def crossing(self, k: int, t_a: float, t_b: float, g_a: float, g_b: float, xtol: float, rtol: float,
+                 side: float) -> tuple[float, np.ndarray] | None:
+        """Where relation k crosses in [t_a, t_b], as hybrid.locate.Scanner.locate takes it (the
+        zero by Brent's method, as scipy's brentq with these tolerances; then locate.far_side and
+        locate.first_far), on the last step's dense output, and the state there; None when
+        [t_a, t_b] is not in that step."""
         step = self.located
         if step is None or not (step[0] <= t_a and t_b <= step[1]):
             return None
-        return float(self.lib.hybrid_root(self.ref, self.nc, k, t_a, t_b, g_a, g_b, xtol, rtol))
+        root = float(self.lib.hybrid_crossing(self.ref, self.nc, k, t_a, t_b, g_a, g_b, xtol, rtol, side))
+        return root, self.arrays["scratch"][:self.nc].copy()
+
+    def dense_outputs(self, count: int, t_old: float, y_old: np.ndarray) -> list[RkDenseOutput]:
+        """The dense outputs of the buffer's first ``count`` steps, the first from (t_old, y_old)."""
+        n, nc = self.n, self.nc
+        ts = [t_old] + self.ts[:count].tolist()
+        starts = np.empty((count, n))
+        starts[0] = y_old
+        if nc:
+            starts[1:] = self.ys[:(count - 1) * nc].reshape(count - 1, nc)
+        else:
+            starts[1:] = y_old
+        Q = self.qs[:4 * n * count].reshape(count, n, 4).copy()
+        return [RkDenseOutput(ts[k], ts[k + 1], starts[k], Q[k]) for k in range(count)]
 
     def dense_of_sample(self, k: int, t_old: float, y_old: np.ndarray) -> RkDenseOutput:
         """The dense output of the buffer's k-th step, which started at (t_old, y_old)."""
@@ -188,7 +207,7 @@ class CompiledFlow:
             if count:
                 ts = stepper.ts[:count]
                 ys = stepper.ys[:count * nc].reshape(count, nc)
-                if keep:
+                if self.t_eval is not None:
                     for k in range(count):
                         dense = stepper.dense_of_sample(k, t_last, y_last)
                         self.finish_segment(segment, dense, float(ts[k]))
@@ -196,6 +215,9 @@ class CompiledFlow:
                         t_last = float(ts[k])
                         y_last = ys[k].copy() if nc else y_last
                 else:
+                    if keep:
+                        segment.interpolants.extend(stepper.dense_outputs(count, t_last, y_last))
+                        segment.times.extend(ts.tolist())
                     segment.t_end = float(ts[-1])
                     rec.t.extend(ts.tolist())
                     rec.j.extend([j] * count)

@@ -195,6 +195,8 @@ class HybridTrajectory:
         continuous trajectory.  Needs ``simulate(..., dense_output=True)``."""
         if not any(seg.interpolants for seg in self._segments):
             raise ValueError("this trajectory has no dense output (simulate(..., dense_output=True) keeps it)")
+        from .interpolant import steps_at  # (scipy: not at import, for the CLI's start-up)
+
         ts, js, modes, xs = [], [], [], []
         for seg in self._segments:
             if not seg.interpolants or seg.t_end <= seg.t_start:
@@ -203,10 +205,7 @@ class HybridTrajectory:
             grid = np.linspace(seg.t_start, seg.t_end, n)
             which = np.clip(np.searchsorted(seg.times, grid, side="right") - 1, 0, len(seg.interpolants) - 1)
             nc = len(self.state_names) - len(seg.discrete)
-            cont = np.empty((n, nc))
-            for k in np.unique(which):
-                sel = which == k
-                cont[sel] = np.asarray(seg.interpolants[k](grid[sel])).reshape(-1, sel.sum())[:nc].T
+            cont = steps_at(seg.interpolants, which, grid)[:, :nc]
             ts.append(grid)
             js.append(np.full(n, seg.j))
             modes.append(np.full(n, seg.mode))

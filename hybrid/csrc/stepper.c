@@ -24,7 +24,7 @@ typedef int (*casadi_function)(const double **arg, double **res, casadi_int *iw,
 enum { FINISHED = 0, EXAMINE = 1, FULL = 2, TOO_SMALL = 3, CRAWLING = 4 };
 
 typedef struct {
-    casadi_function flow, check, values;
+    casadi_function flow, check, values, state;
     const double **arg;
     double **res;
     casadi_int *iw;
@@ -34,6 +34,8 @@ typedef struct {
     double *current;  /* check output 0 (5m) */
     double *status;   /* check output 1 */
     double *g;        /* m: the relations' values (hybrid_root) */
+    double *R;        /* 7m: the relations' full state (hybrid_crossing) */
+    double *tols;     /* event_tol, rtol, atol */
     double *y, *f, *y_old, *K, *Q, *y_new, *scratch; /* n, n, n, 7n, 4n, n, n */
     double *ts, *ys, *qs; /* the buffer: capacity samples (qs: 4n each when store_dense) */
     int n, m, capacity, store_dense, count, crawling, crawl_steps;
@@ -223,8 +225,8 @@ int hybrid_flow(Context *c, int nc) {
     return FULL;
 }
 
-/* Relation k's value at t on the dense output of the last step (hybrid.interpolant's form). */
-static double relation_value(Context *c, int nc, int k, double t) {
+/* The state at t on the dense output of the last step (hybrid.interpolant's form), into z. */
+static void dense_state(Context *c, int nc, double t) {
     double h = c->t - c->t_old, x = (t - c->t_old) / h;
     double p1 = x, p2 = x * x, p3 = p2 * x, p4 = p3 * x;
     for (int i = 0; i < nc; i++) {
@@ -233,17 +235,37 @@ static double relation_value(Context *c, int nc, int k, double t) {
     }
     c->z[0] = t;
     memcpy(c->z + 1, c->scratch, sizeof(double) * nc);
+}
+
+/* Relation k's value at t (the values alone: Brent's iterations). */
+static double relation_value(Context *c, int nc, int k, double t) {
+    dense_state(c, nc, t);
     c->arg[0] = c->z;
     c->res[0] = c->g;
     c->values(c->arg, c->res, c->iw, c->w, 0);
     return c->g[k];
 }
 
+/* Relation k's value at t from the full relation state (what the decisions read). */
+static double state_value(Context *c, int nc, int k, double t) {
+    dense_state(c, nc, t);
+    c->arg[0] = c->z;
+    c->arg[1] = c->tols;
+    c->res[0] = c->R;
+    c->state(c->arg, c->res, c->iw, c->w, 0);
+    return c->R[k];
+}
+
+static int beyond(Context *c, int nc, int k, double t, double side) {
+    double value = state_value(c, nc, k, t);
+    return value == 0.0 || (value > 0 ? 1.0 : -1.0) == side;
+}
+
 /* A zero of relation k in [a, b] (fa, fb: its values there, of opposite signs) on the dense
    output of the last step (hybrid_dense first): Brent's method (R. P. Brent, Algorithms for
    Minimization without Derivatives, 1973, ch. 4), stopping as scipy's brentq does, when the
    bracket is within xtol + rtol |b| or a value is 0. */
-double hybrid_root(Context *c, int nc, int k, double a, double b, double fa, double fb, double xtol, double rtol) {
+static double hybrid_root(Context *c, int nc, int k, double a, double b, double fa, double fb, double xtol, double rtol) {
     double other = a, f_other = fa, d = b - a, e = d;
     for (int iteration = 0; iteration < 100; iteration++) {
         if ((fb > 0 && f_other > 0) || (fb < 0 && f_other < 0)) {
@@ -281,4 +303,38 @@ double hybrid_root(Context *c, int nc, int k, double a, double b, double fa, dou
         fb = relation_value(c, nc, k, b);
     }
     return b;
+}
+
+/* A crossing of relation k in [a, b] as hybrid.locate.Scanner.locate takes it: Brent's zero,
+   then the first time from it towards b with the sign ``side`` of b (locate.far_side: brentq
+   may stop on either side), then moved back to the first such float after ``near``
+   (locate.first_far).  The state there is left in ``scratch``. */
+double hybrid_crossing(Context *c, int nc, int k, double a, double b, double fa, double fb, double xtol, double rtol,
+                       double side) {
+    double root = hybrid_root(c, nc, k, a, b, fa, fb, xtol, rtol);
+    /* far_side */
+    if (!beyond(c, nc, k, root, side)) {
+        double step = fmax(nextafter(fabs(root), INFINITY) - fabs(root), 5e-324), candidate = root;
+        while (candidate < b) {
+            candidate = fmin(root + step, b);
+            if (beyond(c, nc, k, candidate, side)) break;
+            step *= 2.0;
+        }
+        root = candidate < b ? candidate : b;
+    }
+    /* first_far */
+    double near = fmax(a, root - xtol - 8.0 * 2.220446049250313e-16 * fabs(root));
+    double probe = nextafter(root, near);
+    if (!(probe <= near || !beyond(c, nc, k, probe, side) || beyond(c, nc, k, near, side))) {
+        double hi = probe;
+        for (;;) {
+            double middle = 0.5 * (near + hi);
+            if (middle <= near || middle >= hi) break;
+            if (beyond(c, nc, k, middle, side)) hi = middle;
+            else near = middle;
+        }
+        root = hi;
+    }
+    dense_state(c, nc, root);
+    return root;
 }
