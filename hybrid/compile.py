@@ -373,12 +373,10 @@ class Compiled:
 
             kinds = ("flow", "step_check", "relation_state", "step_state", "relation_values", "conditions")
             functions = {f"{kind}:{mode}": densified(getattr(self, kind)[mode]) for kind in kinds for mode in self.flow}
-            # The scan on the default number of points (simulate's event_samples = 4), in the modes
-            # of few relations: a 10-obstacle navigation model's scans took 2 minutes to compile
-            # (12 s without them), for a few per cent of its run.
+            # (The scan of a mode of few relations stays on the virtual machine: compiled, one flat
+            # function over all its points, it tripled the compile time of the ball (to 2 s) for 3 %
+            # of its run; a 10-obstacle navigation model's took 2 minutes.)
             points = DEFAULT_SCAN_POINTS
-            functions.update({f"step_scan:{mode}": densified(self.step_scan(mode, points)) for mode in self.flow
-                              if 0 < len(self.analysis.modes[mode].relations) <= crossing.SPLIT_RELATIONS})
             # A mode of many relations: its scan maps the relation state (compiled above) over the
             # points and one interval's tests over the intervals; the tests are compiled alone.
             functions.update({f"scan_interval:{mode}": crossing.scan_interval(self.relation_state[mode],

@@ -104,9 +104,10 @@ def test_a_family_of_a_thousand_transitions_builds_and_runs():
 
 
 # ------------------------------------------------------------------ 8. long expressions
-@pytest.mark.parametrize("terms", [500, 100_000])
+@pytest.mark.parametrize("terms", [500, 10_000, pytest.param(100_000, marks=pytest.mark.slow)])
 def test_long_sums_parse_and_simulate(tmp_path, terms):
-    """A sum of 100,000 terms (the issue's 500-term sum was a RecursionError)."""
+    """A sum of 100,000 terms (the issue's 500-term sum was a RecursionError; 10,000 is past any
+    recursion limit in the default run, 100,000 takes half a minute and runs with --run-slow)."""
     total = " + ".join(["x"] * terms)
     text = BASE.replace('flow = { x = "a*(T_heat - x)" }', f'flow = {{ x = "a*(T_heat - x) + 1e-9*({total}) - 1e-9*{terms}*x" }}')
     model = hybrid.load(write(tmp_path, "m.toml", text))
