@@ -11,7 +11,8 @@ compiled stepper"; issue 16's targets).
   (equal accuracy: RK45 by hand and compiled take the same steps).
 * navigation, 10 obstacles, 200 s (five scenes, seeds 1-5): the scipy path as shipped (LSODA on
   CasADi's virtual machine), LSODA on compiled functions (``backend="c"``) and the compiled path;
-  the speed-up is the median over repeats of (sum over scenes, scipy path) / (sum, compiled).
+  the speed-up is the median over repeats of (sum over scenes, scipy path) / (sum, compiled);
+  and the largest difference of jump times from scipy's RK45 (the same method) on these scenes.
 
 CPU seconds (``time.process_time``), medians; the first call of each (building and compiling) is
 made before the timing.
@@ -100,10 +101,16 @@ def navigation(repeats: int) -> dict:
         for name, options in configurations.items():
             totals[name].append(sum(cpu(lambda m=m: hybrid.simulate(m, 200.0, max_jumps=10**6, **options))[0]
                                     for m in models))
-    jumps = {name: [len(hybrid.simulate(m, 200.0, max_jumps=10**6, **options).jumps) for m in models]
-             for name, options in configurations.items()}
+    runs = {name: [hybrid.simulate(m, 200.0, max_jumps=10**6, **options) for m in models]
+            for name, options in {**configurations, "scipy RK45": {"method": "RK45"}}.items()}
+    jumps = {name: [len(traj.jumps) for traj in trajs] for name, trajs in runs.items()}
+    # the same jumps (labels) as scipy's RK45, and how far apart in time
+    same = all([jp.label for jp in a.jumps] == [jp.label for jp in b.jumps]
+               for a, b in zip(runs["compiled"], runs["scipy RK45"]))
+    apart = max(max((abs(x.t - y.t) for x, y in zip(a.jumps, b.jumps)), default=0.0)
+                for a, b in zip(runs["compiled"], runs["scipy RK45"]))
     row = {"problem": "navigation, 10 obstacles, 5 scenes", "jumps": jumps["compiled"],
-           "scipy_jumps": jumps["scipy path"],
+           "scipy_jumps": jumps["scipy path"], "same_jumps_as_rk45": same, "jump_time_difference_vs_rk45": apart,
            **{f"{name.replace(' ', '_')}_seconds": statistics.median(v) for name, v in totals.items()},
            "speedup_vs_scipy_path": statistics.median(a / b for a, b in zip(totals["scipy path"], totals["compiled"])),
            "speedup_vs_compiled_functions": statistics.median(a / b for a, b in zip(totals["compiled functions"],

@@ -6,6 +6,7 @@ invariants and urgency", "Relations, zero crossings and the tolerance",
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -21,7 +22,7 @@ EPS = float(np.finfo(float).eps)
 def finite(values: np.ndarray) -> bool:
     # The sum is finite when every term is (inf - inf is nan): one reduction on the hot
     # path; only an overflowing sum of finite terms needs the elementwise test.
-    return bool(np.isfinite(values.sum())) or bool(np.isfinite(values).all())
+    return math.isfinite(values.sum()) or bool(np.isfinite(values).all())
 
 
 class ModeRuntime:

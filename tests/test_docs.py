@@ -261,3 +261,28 @@ def test_the_compiled_function_figures_are_the_benchmark_results():
         assert (f"| {r['model']} | {r['compile_seconds']:.1f} | yes | {r['vm_seconds']:.4f} | {r['c_seconds']:.4f} | "
                 f"{r['speedup']:.2f} |") in text
         assert r["same_run"]
+
+
+def test_the_compiled_stepper_figures_are_the_benchmark_results():
+    """issue 16: docs/performance.md, "The compiled stepper", quotes results/compiled.json
+    (benchmarks/compiled.py), and says which targets are met by what that file holds."""
+    import json
+
+    data = json.loads((ROOT / "results" / "compiled.json").read_text())
+    text = (ROOT / "docs" / "performance.md").read_text().split("## The compiled stepper", 1)[1].split("\n## ", 1)[0]
+    for r in data["rows"]:
+        assert (f"| {r['problem']} | {1e3 * r['compiled_seconds']:.1f} | {1e3 * r['hand_LSODA_seconds']:.1f} | "
+                f"**{r['speedup_vs_hand_LSODA']:.2f}** | {1e3 * r['hand_RK45_seconds']:.1f} | "
+                f"**{r['speedup_vs_hand_RK45']:.2f}** | {r['compiled_error']:.1e} | {r['hand_LSODA_error']:.1e} | "
+                f"{r['hand_RK45_error']:.1e} |") in text
+        # equal accuracy: the compiled stepper is as accurate as the hand loop of its method
+        assert r["compiled_error"] <= 1.01 * r["hand_RK45_error"] + 1e-13
+    nav = data["navigation"]
+    assert (f"| {nav['scipy_path_seconds']:.3f} | {nav['compiled_functions_seconds']:.3f} | "
+            f"{nav['compiled_seconds']:.3f} | **{nav['speedup_vs_scipy_path']:.2f}** | "
+            f"{nav['speedup_vs_compiled_functions']:.2f} | {nav['jump_time_difference_vs_rk45']:.1e} s |") in text
+    assert nav["jumps"] == nav["scipy_jumps"] and nav["same_jumps_as_rk45"]
+    met = {"navigation": nav["speedup_vs_scipy_path"] >= 3.0,
+           "small": all(r["speedup_vs_hand_LSODA"] >= 5.0 for r in data["rows"])}
+    assert ("3× the scipy path on navigation is met" in text) == met["navigation"]
+    assert ("5× a hand-written `solve_ivp` loop\non the ball and the thermostat is **not**" in text) == (not met["small"])
