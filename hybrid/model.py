@@ -52,8 +52,11 @@ class FrozenMap(Mapping):
 
     def __eq__(self, other: object) -> bool:
         # Like dicts, order-insensitive: a TOML writer may reorder keys (tables after values).
+        if type(other) is FrozenMap:
+            # (no copies: the compiled-function cache compares whole structures on every lookup)
+            return self is other or self._data == other._data
         if isinstance(other, Mapping):
-            return dict(self._data) == dict(other)
+            return self._data == dict(other)
         return NotImplemented
 
     def __repr__(self) -> str:

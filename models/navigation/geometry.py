@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import elementwise
 
 from .scenario import Obstacle
 
@@ -23,8 +22,8 @@ def ellipse_distance(u: np.ndarray, v: np.ndarray, a, b) -> np.ndarray:
 
     The closest point is x = (a² u/(s + a²), b² v/(s + b²)) where s solves
     F(s) = (a u/(s + a²))² + (b v/(s + b²))² - 1 = 0 (Eberly, "Distance from a
-    point to an ellipse"); F is monotone on the bracket used, solved for all
-    points at once by scipy's elementwise root finder."""
+    point to an ellipse"); F decreases on the bracket used, solved for all points at once
+    by bisection (:func:`_bisect`)."""
     u = np.abs(np.asarray(u, dtype=float))
     v = np.abs(np.asarray(v, dtype=float))
     u, v, a, b = np.broadcast_arrays(u, v, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
@@ -50,12 +49,32 @@ def ellipse_distance(u: np.ndarray, v: np.ndarray, a, b) -> np.ndarray:
         low = -bg * bg + bg * vg
         high = -bg * bg + np.sqrt(ag * ag * ug * ug + bg * bg * vg * vg)
         high = np.maximum(high, low + 1e-300)
-        root = elementwise.find_root(F, (low, high), args=(ug, vg, ag, bg),
-                                     tolerances={"xatol": 1e-15, "xrtol": 4e-16}).x
+        root = _bisect(F, low, high, (ug, vg, ag, bg))
         x0 = ag * ag * ug / (root + ag * ag)
         x1 = bg * bg * vg / (root + bg * bg)
         out[general] = np.hypot(x0 - ug, x1 - vg)
     return np.where(inside & ~circle, -out, out)
+
+
+def _bisect(F, low: np.ndarray, high: np.ndarray, args: tuple) -> np.ndarray:
+    """The zeros of decreasing functions, F(low) >= 0 >= F(high), elementwise, to the tolerance
+    scipy's find_root was given here before (1e-15 + 4e-16 |s|): bisection on all points at
+    once.  Written out because scipy's elementwise find_root spent most of a campaign run's
+    measurements (a fifth of the run) in its per-iteration bookkeeping; bisection cannot
+    leave the bracket and needs at most about 60 halvings."""
+    low, high = low.copy(), high.copy()
+    # Each point stops at its own tolerance, so that its result does not depend on the other
+    # points of the call (nearest_distance prunes pairs and must equal the unpruned minimum).
+    active = np.ones(low.shape, dtype=bool)
+    for _ in range(200):
+        middle = 0.5 * (low + high)
+        active &= ~(high - low <= 1e-15 + 4e-16 * np.abs(middle))
+        if not active.any():
+            break
+        above = F(middle, *args) > 0.0
+        low = np.where(active & above, middle, low)
+        high = np.where(active & ~above, middle, high)
+    return 0.5 * (low + high)
 
 
 def nearest_distance(obstacles, x: np.ndarray, y: np.ndarray, t: np.ndarray | float = 0.0) -> np.ndarray:
