@@ -286,3 +286,20 @@ def test_the_compiled_stepper_figures_are_the_benchmark_results():
            "small": all(r["speedup_vs_hand_LSODA"] >= 5.0 for r in data["rows"])}
     assert ("3× the scipy path on navigation is met" in text) == met["navigation"]
     assert ("5× a hand-written `solve_ivp` loop\non the ball and the thermostat is **not**" in text) == (not met["small"])
+
+
+def test_the_campaign_throughput_figures_are_the_benchmark_results():
+    """issue 16: docs/performance.md, "Campaign throughput", quotes results/campaign.json
+    (benchmarks/campaign.py), and says whether the study's target (45 s) is met by it."""
+    import json
+
+    data = json.loads((ROOT / "results" / "campaign.json").read_text())
+    text = (ROOT / "docs" / "performance.md").read_text().split("## Campaign throughput", 1)[1].split("\n## ", 1)[0]
+    for r in data["rows"]:
+        assert (f"| {r['backend']} | {r['configuration']} | {r['seconds']:.2f} | {r['runs_per_s']:.2f} | "
+                f"{r['runs_per_s_per_core']:.2f} | {r['speedup']:.2f} |") in text
+    study = data["study_seconds"]
+    assert data["study_environments"] == 1000
+    assert f"| seconds | {study['vm']:.1f} | {study['compiled']:.1f} |" in text
+    assert ("under 45 s on 2 cores, is **not met**" in text) == (study["compiled"] >= 45.0)
+    assert f"{study['compiled']:.1f} s, against {study['vm']:.1f} s" in text
