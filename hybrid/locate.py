@@ -84,6 +84,17 @@ def first_far(f: Callable[[float], float], far: float, near: float, side: float)
             near = middle
 
 
+def first_float(f: Callable[[float], float], t: float, t_a: float, side: float) -> bool:
+    """Whether ``t`` is where :func:`far_side` and :func:`first_far` end: ``f`` has the sign
+    ``side`` (or is zero) at t and not at the float before it (or t is the bracket's start)."""
+    def beyond(time: float) -> bool:
+        value = f(time)
+        return value == 0.0 or np.sign(value) == side
+
+    before = float(np.nextafter(t, t_a))
+    return beyond(t) and (before <= t_a or not beyond(before))
+
+
 class Scanner:
     """Scans a flagged step for the run ``run`` (which supplies the state buffer,
     relation evaluation, failures and event recording)."""
@@ -287,12 +298,11 @@ class Scanner:
             def f_value(time: float, k=k) -> float:
                 return value(time)[k]
 
-            located = None if stepper is None else stepper.crossing(k, t_a, t_b, float(g_a[k]), float(g_b[k]), xtol,
-                                                                    4 * EPS, float(side_b))
-            if located is not None:
-                root, ys[located[0]] = located
-            else:
-                root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS)
+            root = None if stepper is None else stepper.crossing(k, t_a, t_b, float(g_a[k]), float(g_b[k]), xtol,
+                                                                 4 * EPS, float(side_b))
+            if root is None or not first_float(f, root, t_a, side_b):
+                # (the C search's float, unless this interpolation sees the crossing elsewhere)
+                root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS) if root is None else root
                 root = far_side(f, root, t_b, side_b)
                 root = first_far(f, root, max(t_a, root - xtol - 8.0 * EPS * abs(root)), side_b)
             crossings.append((root, k, side_b))

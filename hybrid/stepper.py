@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 # scipy's own dense output of an RK45 step: hybrid.interpolant evaluates it fast, as on the scipy path
+from scipy.integrate import RK45
+from scipy.integrate._ivp.common import validate_tol
 from scipy.integrate._ivp.rk import RkDenseOutput
 
 from .flows import CRAWL_STEPS
@@ -64,8 +66,6 @@ def library() -> ctypes.CDLL:
         lib.hybrid_flow.restype = ctypes.c_int
         lib.hybrid_initial_step.argtypes = [ctypes.POINTER(Context), ctypes.c_int]
         lib.hybrid_initial_step.restype = ctypes.c_double
-        lib.hybrid_dense.argtypes = [ctypes.POINTER(Context)]
-        lib.hybrid_dense.restype = None
         lib.hybrid_crossing.argtypes = [ctypes.POINTER(Context), ctypes.c_int, ctypes.c_int] + [ctypes.c_double] * 7
         lib.hybrid_crossing.restype = ctypes.c_double
         _LIBRARY = lib
@@ -131,22 +131,27 @@ class ModeStepper:
         return int(self.lib.hybrid_flow(self.ref, self.nc))
 
     def dense_of_last(self) -> RkDenseOutput:
-        """The dense output of the step just taken (t_old to t); :meth:`root` finds zeros on it."""
-        self.lib.hybrid_dense(self.ref)
+        """The dense output of the step just taken (t_old to t), on which :meth:`crossing`
+        works too.  Its coefficients are scipy's own product ``K.T @ P`` of the step's stages,
+        not the C loop's sum (dense_coefficients): a last-bit difference there moved a crossing that
+        lies on an input's break to the float before it, a piece too early (found by a review)."""
+        n = self.n
+        Q = self.arrays["K"].reshape(7, n).T.dot(RK45.P)
+        self.Q[:] = Q.reshape(-1)
         self.located = (self.ctx.t_old, self.ctx.t)
-        return RkDenseOutput(self.ctx.t_old, self.ctx.t, self.y_old.copy(), self.Q.reshape(self.n, 4).copy())
+        return RkDenseOutput(self.ctx.t_old, self.ctx.t, self.y_old.copy(), Q)
 
     def crossing(self, k: int, t_a: float, t_b: float, g_a: float, g_b: float, xtol: float, rtol: float,
-                 side: float) -> tuple[float, np.ndarray] | None:
+                 side: float) -> float | None:
         """Where relation k crosses in [t_a, t_b], as hybrid.locate.Scanner.locate takes it (the
         zero by Brent's method, as scipy's brentq with these tolerances; then locate.far_side and
-        locate.first_far), on the last step's dense output, and the state there; None when
-        [t_a, t_b] is not in that step."""
+        locate.first_far), on the last step's dense output; None when [t_a, t_b] is not in that
+        step.  (The C interpolation may differ from numpy's in the last bit: the scanner checks
+        the float it gets, hybrid.locate.)"""
         step = self.located
         if step is None or not (step[0] <= t_a and t_b <= step[1]):
             return None
-        root = float(self.lib.hybrid_crossing(self.ref, self.nc, k, t_a, t_b, g_a, g_b, xtol, rtol, side))
-        return root, self.arrays["scratch"][:self.nc].copy()
+        return float(self.lib.hybrid_crossing(self.ref, self.nc, k, t_a, t_b, g_a, g_b, xtol, rtol, side))
 
     def dense_outputs(self, count: int, t_old: float, y_old: np.ndarray) -> list[RkDenseOutput]:
         """The dense outputs of the buffer's first ``count`` steps, the first from (t_old, y_old)."""
@@ -171,6 +176,13 @@ class CompiledFlow:
     """A mixin of hybrid.run.Run (beside hybrid.flows.Flows, whose helpers it uses): the flow
     interval on the compiled stepper."""
 
+    @property
+    def stepper_rtol(self) -> float:
+        """rtol as scipy's steppers take it: raised to 100 eps with scipy's warning (once a run)."""
+        if getattr(self, "_stepper_rtol", None) is None:
+            self._stepper_rtol = float(validate_tol(self.options["rtol"], self.options["atol"], 1)[0])
+        return self._stepper_rtol
+
     def flow_compiled(self, rt, t: float, x: np.ndarray, j: int, disarmed: int | None, start: np.ndarray):
         """hybrid.flows.Flows.flow on the compiled stepper: the same arguments and outcome."""
         nc, nd, z = self.nc, self.nd, self.z
@@ -184,7 +196,7 @@ class CompiledFlow:
         ctx.t, ctx.t_bound = t, self.horizon
         stepper.y[:] = y0
         stepper.f[:] = self.start_rate
-        ctx.rtol, ctx.atol, ctx.max_step = self.options["rtol"], self.options["atol"], self.options["max_step"]
+        ctx.rtol, ctx.atol, ctx.max_step = self.stepper_rtol, self.options["atol"], self.options["max_step"]
         ctx.crawl, ctx.crawl_steps, ctx.crawling = self.crawl_length(), CRAWL_STEPS, 0
         ctx.nfev, ctx.steps = 1, 0
         counts = self.counts

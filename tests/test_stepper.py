@@ -189,6 +189,32 @@ def test_an_event_whose_sign_an_input_step_flips_after_starting_on_zero():
         assert [(ev.name, ev.t, ev.direction) for ev in traj.events] == [("flip", 0.0, 1), ("flip", 1.0, -1)], options
 
 
+def test_a_crossing_on_an_input_break_is_decided_on_the_new_piece_as_on_scipy():
+    """Found by a review: h' = u with u ramping 0 -> 2 over [0, 1] (first-order hold) reaches
+    h = 1 exactly at the break t = 1.  The compiled path's dense output of the flagged step was
+    the C loop's sum, a last bit off scipy's K.T @ P, and put the crossing one float before the
+    break (a jump on the old piece, then 12 more steps); now the same jumps and steps."""
+    tank = hybrid.Automaton("tank", ["h"], {}, [hybrid.Mode("fill", {"h": "u"})],
+                            [hybrid.Transition("fill", "fill", "h >= 1", reset={"h": "0"}, label="empty")],
+                            {"mode": "fill", "state": {"h": 0.0}}, inputs={"u": (0.0, 2.0)})
+    for values, second in (([0.0, 2.0, 0.0], 2.0), ([0.0, 2.0, 1.0], 3.0 - math.sqrt(2.0))):
+        options = {"rtol": 1e-10, "atol": 1e-12, "inputs": {"u": hybrid.Signal([0.0, 1.0, 2.0], values, hold="linear")}}
+        reference = hybrid.simulate(tank, 2.0, method="RK45", **options)
+        traj = hybrid.simulate(tank, 2.0, backend="compiled", **options)
+        assert times(traj) == times(reference) and traj.stats["steps"] == reference.stats["steps"]
+        assert times(traj)[0] == 1.0 and times(traj)[1] == pytest.approx(second, abs=1e-9)
+
+
+def test_a_tolerance_below_100_eps_is_raised_as_scipy_raises_it():
+    """Found by a review: rtol = 0 went to the C stepper as 0, where scipy raises it to 100 eps
+    with a warning; the steps differed silently."""
+    with pytest.warns(UserWarning, match="rtol.* is too small"):
+        compiled = hybrid.simulate(decay(), 5.0, backend="compiled", rtol=0.0, atol=1e-12)
+    with pytest.warns(UserWarning, match="rtol.* is too small"):
+        reference = hybrid.simulate(decay(), 5.0, method="RK45", rtol=0.0, atol=1e-12)
+    assert compiled.stats["steps"] == reference.stats["steps"] and np.allclose(compiled.t, reference.t, rtol=1e-12)
+
+
 def test_budgets_and_failures_name_the_problem():
     with pytest.raises(SimulationError, match="max_steps = 5 solver steps"):
         hybrid.simulate(decay(), 10.0, backend="compiled", max_steps=5, max_step=0.1)

@@ -173,7 +173,8 @@ static int rk_step(Context *c, int nc) {
     return -1;
 }
 
-/* The dense output's coefficients of the last step into out (n x 4, row-major). */
+/* The dense output's coefficients of the last step into out (n x 4, row-major), for the samples'
+   interpolants (a flagged step's, which decisions read, are scipy's own product: hybrid.stepper). */
 static void dense_coefficients(const Context *c, double *out) {
     int n = c->n;
     for (int i = 0; i < n; i++)
@@ -184,7 +185,6 @@ static void dense_coefficients(const Context *c, double *out) {
         }
 }
 
-void hybrid_dense(const Context *c) { dense_coefficients(c, c->Q); }
 
 /* Integrate until a step needs Python (EXAMINE: the check flagged it, or its sum is not
    finite, or it would exhaust the step budget), the buffer is full, t_bound, or a failure. */
@@ -225,7 +225,7 @@ int hybrid_flow(Context *c, int nc) {
     return FULL;
 }
 
-/* The state at t on the dense output of the last step (hybrid.interpolant's form), into z. */
+/* The state at t on the dense output of the last step (Q as hybrid.stepper wrote it), into z. */
 static void dense_state(Context *c, int nc, double t) {
     double h = c->t - c->t_old, x = (t - c->t_old) / h;
     double p1 = x, p2 = x * x, p3 = p2 * x, p4 = p3 * x;
@@ -262,7 +262,7 @@ static int beyond(Context *c, int nc, int k, double t, double side) {
 }
 
 /* A zero of relation k in [a, b] (fa, fb: its values there, of opposite signs) on the dense
-   output of the last step (hybrid_dense first): Brent's method (R. P. Brent, Algorithms for
+   output of the last step (Q written by hybrid.stepper first): Brent's method (R. P. Brent, Algorithms for
    Minimization without Derivatives, 1973, ch. 4), stopping as scipy's brentq does, when the
    bracket is within xtol + rtol |b| or a value is 0. */
 static double hybrid_root(Context *c, int nc, int k, double a, double b, double fa, double fb, double xtol, double rtol) {
