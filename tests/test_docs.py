@@ -284,6 +284,11 @@ def test_the_compiled_stepper_figures_are_the_benchmark_results():
     assert nav["jumps"] == nav["scipy_jumps"] and nav["same_jumps_as_rk45"]
     met = {"navigation": nav["speedup_vs_scipy_path"] >= 3.0,
            "small": all(r["speedup_vs_hand_LSODA"] >= 5.0 for r in data["rows"])}
+    ball, thermostat = (next(r for r in data["rows"] if r["problem"].startswith(name)) for name in ("ball", "thermostat"))
+    prose = " ".join(text.split())
+    assert (f"the thermostat is {thermostat['speedup_vs_hand_RK45']:.1f}× the hand loop of equal accuracy" in prose
+            and f"and {thermostat['speedup_vs_hand_LSODA']:.1f}× hand-written LSODA" in prose
+            and f"the ball {ball['speedup_vs_hand_RK45']:.1f}× and {ball['speedup_vs_hand_LSODA']:.1f}×" in prose)
     assert ("3× the scipy path on navigation is met" in text) == met["navigation"]
     assert ("5× a hand-written `solve_ivp` loop\non the ball and the thermostat is **not**" in text) == (not met["small"])
 
@@ -296,10 +301,11 @@ def test_the_campaign_throughput_figures_are_the_benchmark_results():
     data = json.loads((ROOT / "results" / "campaign.json").read_text())
     text = (ROOT / "docs" / "performance.md").read_text().split("## Campaign throughput", 1)[1].split("\n## ", 1)[0]
     for r in data["rows"]:
-        assert (f"| {r['backend']} | {r['configuration']} | {r['seconds']:.2f} | {r['runs_per_s']:.2f} | "
-                f"{r['runs_per_s_per_core']:.2f} | {r['speedup']:.2f} |") in text
+        assert (f"\n| {r['backend']} | {r['configuration']} | {r['seconds']:.2f} | {r['runs_per_s']:.2f} | "
+                f"{r['runs_per_s_per_core']:.2f} | {r['speedup']:.2f} |\n") in text
     study = data["study_seconds"]
     assert data["study_environments"] == 1000
-    assert f"| seconds | {study['vm']:.1f} | {study['compiled']:.1f} |" in text
+    assert f"\n| seconds | {study['vm']:.1f} | {study['compiled']:.1f} |\n" in text
+    assert "\n| backend | configuration | seconds | runs / s | runs / s per core | speed-up |\n" in text
     assert ("under 45 s on 2 cores, is **not met**" in text) == (study["compiled"] >= 45.0)
     assert f"{study['compiled']:.1f} s, against {study['vm']:.1f} s" in text
