@@ -93,8 +93,13 @@ def _parse_policy(text: str):
         raise hybrid.ModelError(f"--policy '{text}': expected urgent, lazy or an integer seed") from None
 
 
-def _parse_inputs(items: list[str], hold: str) -> dict:
+def _parse_inputs(items: list[str], hold: str | None) -> dict:
     """--input NAME=VALUE (a constant) or NAME=T1:V1,T2:V2,... (samples, held as --hold)."""
+    if hold is not None and not any(":" in item for item in items):
+        # (found by a new user: `--hold linear` alone was accepted and did nothing)
+        raise hybrid.ModelError(f"--hold {hold}: says how --input samples (NAME=T1:V1,T2:V2,...) are held, and "
+                                "no --input gives samples")
+    hold = hold or "zero"
     signals: dict = {}
     for item in items:
         if "=" not in item:
@@ -448,8 +453,8 @@ def parser() -> argparse.ArgumentParser:
     sim.add_argument("--input", action="append", default=[], metavar="NAME=VALUE|T1:V1,T2:V2,...",
                      help="an input's signal: a constant or samples (repeatable; the others at the centre of "
                           "their range)")
-    sim.add_argument("--hold", choices=["zero", "linear"], default="zero",
-                     help="how every --input's samples are held: piecewise constant or joined by lines")
+    sim.add_argument("--hold", choices=["zero", "linear"], default=None,
+                     help="how every --input's samples are held: piecewise constant (default) or joined by lines")
     sim.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="override a parameter (repeatable)")
     _solver_flags(sim)

@@ -261,6 +261,8 @@ def test_the_command_line_takes_inputs_and_a_policy(tmp_path):
     assert "--input 'u=fast'" in run("--input", "u=fast")
     assert "outside its range" in run("--input", "u=5")
     assert "--policy 'soon'" in run("--policy", "soon")
+    assert "no --input gives samples" in run("--hold", "linear")
+    assert "no --input gives samples" in run("--input", "u=1", "--hold", "zero")
     subprocess.run(["hybrid", "simulate", str(tmp_path / "tank.toml"), "--t-final", "2", "--input", "u=0:0.5,1:2",
                     "--csv", str(tmp_path / "t.csv")], check=True, capture_output=True)
     header, *rows = (tmp_path / "t.csv").read_text().splitlines()
