@@ -24,8 +24,9 @@ import ctypes
 from pathlib import Path
 
 import numpy as np
-# scipy's own dense output of an RK45 step: hybrid.interpolant evaluates it fast, as on the scipy path
 from scipy.integrate import RK45
+# scipy's rtol floor and warning, and its dense output of an RK45 step (which hybrid.interpolant
+# evaluates fast, as on the scipy path): private names, checked by tests/test_stepper.py
 from scipy.integrate._ivp.common import validate_tol
 from scipy.integrate._ivp.rk import RkDenseOutput
 
