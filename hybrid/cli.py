@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tomllib
 from pathlib import Path
 
 import hybrid
+from hybrid import cli_options as read
 from hybrid.cli_text import EXAMPLES, NAVIGATE_FIELDS
 
 
@@ -24,37 +24,8 @@ def _resolve(model: str) -> hybrid.Automaton:
     return load_builtin(model)
 
 
-def _parse_param(text: str) -> tuple[str, float | list[float]]:
-    if "=" not in text:
-        raise hybrid.ModelError(f"--param '{text}': expected NAME=VALUE")
-    name, value = text.split("=", 1)
-    try:
-        # TOML's value grammar reads numbers and [lists] without running anything.
-        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        raise hybrid.ModelError(f"--param '{text}': '{value}' is not a number or a list of numbers") from None
-    return name.strip(), parsed
-
-
 def _format_state(state: dict[str, float]) -> str:
     return ", ".join(f"{k} = {v:.10g}" for k, v in state.items())
-
-
-def _parse_assignment(flag: str, text: str) -> tuple[str, float]:
-    if "=" not in text:
-        raise hybrid.ModelError(f"{flag} '{text}': expected NAME=VALUE")
-    name, value = text.split("=", 1)
-    try:
-        return name.strip(), float(value)
-    except ValueError:
-        raise hybrid.ModelError(f"{flag} '{text}': '{value}' is not a number") from None
-
-
-def _parse_times(text: str) -> list[float]:
-    """--t-eval: START:STOP:N (N evenly spaced times, both ends included) or T1,T2,..."""
-    from hybrid.sweep import parse_values
-
-    return parse_values(text, "--t-eval")
 
 
 IMAGE_SUFFIXES = (".png", ".svg", ".pdf", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp")
@@ -77,67 +48,28 @@ def _simulate_options(args: argparse.Namespace) -> dict:
     if args.method is None:
         args.method = "RK45" if args.backend == "compiled" else "LSODA"
     options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps,
-               "jacobian": args.jacobian, "ties": args.ties, "policy": _parse_policy(args.policy),
+               "jacobian": args.jacobian, "ties": args.ties, "policy": read.parse_policy(args.policy),
                "backend": args.backend}
     if args.max_step is not None:
         options["max_step"] = args.max_step
     return options
 
 
-def _parse_policy(text: str):
-    if text in ("urgent", "lazy"):
-        return text
-    try:
-        return int(text)
-    except ValueError:
-        raise hybrid.ModelError(f"--policy '{text}': expected urgent, lazy or an integer seed") from None
-
-
-def _parse_inputs(items: list[str], hold: str | None) -> dict:
-    """--input NAME=VALUE (a constant) or NAME=T1:V1,T2:V2,... (samples, held as --hold)."""
-    if hold is not None and not any(":" in item for item in items):
-        # (found by a new user: `--hold linear` alone was accepted and did nothing)
-        raise hybrid.ModelError(f"--hold {hold}: says how --input samples (NAME=T1:V1,T2:V2,...) are held, and "
-                                "no --input gives samples")
-    hold = hold or "zero"
-    signals: dict = {}
-    for item in items:
-        if "=" not in item:
-            raise hybrid.ModelError(f"--input '{item}': expected NAME=VALUE or NAME=T1:V1,T2:V2,...")
-        name, text = (part.strip() for part in item.split("=", 1))
-        if name in signals:
-            raise hybrid.ModelError(f"--input: '{name}' is given twice")
-        try:
-            if ":" in text:
-                samples = [tuple(float(v) for v in pair.split(":")) for pair in text.split(",")]
-                if any(len(pair) != 2 for pair in samples):
-                    raise ValueError
-                signals[name] = hybrid.Signal([t for t, _ in samples], [v for _, v in samples], hold)
-            else:
-                signals[name] = float(text)
-        except hybrid.ModelError as exc:  # a ValueError too: the Signal's own complaint, named
-            raise hybrid.ModelError(f"--input '{item}': {exc}") from None
-        except ValueError:
-            raise hybrid.ModelError(f"--input '{item}': expected NAME=VALUE or NAME=T1:V1,T2:V2,... "
-                                    "(numbers)") from None
-    return signals
-
-
 def cmd_simulate(args: argparse.Namespace) -> int:
     _check_outputs(args, ("plot", "json", "csv"))
     model = _resolve(args.model)
-    params = dict(_parse_param(p) for p in args.param)
+    params = dict(read.parse_param(p) for p in args.param)
     if params:
         model = model.with_params(**params)
-    pairs = [_parse_assignment("--x0", item) for item in args.x0]
+    pairs = [read.parse_assignment("--x0", item) for item in args.x0]
     twice = sorted({name for name, _ in pairs if [n for n, _ in pairs].count(name) > 1})
     if twice:
         raise hybrid.ModelError(f"--x0: '{twice[0]}' is given twice")
     x0 = dict(pairs) or None
     options = dict(_simulate_options(args), progress=sys.stderr.isatty(), x0=x0, mode=args.mode,
-                   dense_output=args.dense or bool(args.plot), inputs=_parse_inputs(args.input, args.hold) or None)
+                   dense_output=args.dense or bool(args.plot), inputs=read.parse_inputs(args.input, args.hold) or None)
     if args.t_eval:
-        options["t_eval"] = _parse_times(args.t_eval)
+        options["t_eval"] = read.parse_times(args.t_eval)
     try:
         traj = hybrid.simulate(model, args.t_final, **options)
         error = None
@@ -284,18 +216,6 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_region(items: list[str]) -> dict[str, tuple[float, float]]:
-    region = {}
-    for item in items:
-        try:
-            name, span = item.split("=", 1)
-            lo, hi = span.split(":", 1)
-            region[name.strip()] = (float(lo), float(hi))
-        except ValueError:
-            raise hybrid.ModelError(f"--region '{item}': expected NAME=LOW:HIGH") from None
-    return region
-
-
 def cmd_verify(args: argparse.Namespace) -> int:
     import verification
 
@@ -319,7 +239,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     if args.certificate and not args.prove:
         raise hybrid.ModelError("--certificate needs --prove (only proofs make certificates)")
     reports = [verification.check_structure(model, samples=args.samples)]
-    region = _parse_region(args.region)
+    region = read.parse_region(args.region)
     if (args.lyapunov or args.invariant) and not region:
         raise hybrid.ModelError("--lyapunov and --invariant need at least one --region NAME=LOW:HIGH")
     strict = None if not args.non_strict else False

@@ -1,290 +1,26 @@
-"""From an automaton's text to CasADi: parsing (validation) and compiled functions.
+"""An automaton's CasADi functions, built once per structure on its analysis (hybrid.analysis).
 
-Every function of a mode takes the same input vector
-``z = [t, continuous states, discrete states, parameters (arrays flattened), inputs,
-deadlines]`` so that one numpy buffer feeds them all through CasADi's ``Function.buffer()``
-interface (about a microsecond a call, against ~50 us for a plain call with
-numpy arguments, which would dominate the simulation).  An input ``u`` takes three
-entries, ``(value, slope, start)`` of its signal's current piece, and reads
-``value + slope * (t - start)`` (hybrid.signals); a non-urgent transition takes one, the
-earliest time its policy lets it fire, and its guard reads ``guard and t >= deadline``.
+Every function of a mode takes the same input vector ``z`` (hybrid.analysis) so that one numpy
+buffer feeds them all through CasADi's ``Function.buffer()`` interface (:class:`Evaluator`:
+about a microsecond a call, against ~50 us for a plain call with numpy arguments, which would
+dominate the simulation).  ``Compiled.native()`` is the same functions as machine code
+(hybrid.native).
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from . import crossing
-from . import limits
-from .errors import ModelError
-from .expr import And, BoolExpr, IfElse, Not, Or, Relation, Scope, parse_condition, parse_number, relations
+from .analysis import Analysis, ModeInfo, analyse, relation_index
+from .expr import And, BoolExpr, IfElse, Not, Or, Relation
 
 if TYPE_CHECKING:
     from .model import Automaton
-
-
-@dataclass
-class TransitionInfo:
-    """One concrete transition (a family is expanded to one per index)."""
-
-    number: int               # position among all concrete transitions
-    template: int             # position in automaton.transitions
-    family_index: int | None
-    name: str
-    source: str
-    target: str
-    priority: int
-    guard: BoolExpr           # as compiled: a may transition's includes ``t >= deadline``
-    reset: ca.SX              # new values of all states (continuous then discrete)
-    urgent: bool = True
-    written: BoolExpr | None = None  # the guard as the model writes it
-
-
-@dataclass
-class ModeInfo:
-    name: str
-    number: int
-    terminal: bool
-    flow: ca.SX               # derivatives of the continuous states
-    outputs: dict[str, ca.SX]
-    invariant: BoolExpr | None
-    transitions: list[TransitionInfo]
-    relations: list[Relation] = field(default_factory=list)
-    # positions in ``relations`` of the record-only events' zero-crossing functions
-    event_relations: list[int] = field(default_factory=list)
-    event_specs: list = field(default_factory=list)      # hybrid.Event, in event_relations order
-    event_atoms: list[Relation] = field(default_factory=list)
-    output_arrays: dict[str, list[ca.SX]] = field(default_factory=dict)
-    scope: Scope | None = None
-    # id(relation atom of the invariant or a guard) -> its position in ``relations``
-    atom_index: dict[int, int] = field(default_factory=dict)
-
-
-@dataclass
-class Analysis:
-    z: ca.SX                  # the input vector of every compiled function
-    names: list[str]          # names of z's entries
-    n_continuous: int
-    n_discrete: int
-    param_slices: dict[str, slice]
-    modes: dict[str, ModeInfo]
-    transitions: list[TransitionInfo]
-    #: parameter arrays used as lookup-table grids (the automaton checks they increase)
-    table_grids: frozenset = frozenset()
-    #: input name -> position in z of its (value, slope, start)
-    input_slots: dict = field(default_factory=dict)
-    #: number of a concrete non-urgent transition -> position in z of its deadline
-    deadline_slots: dict = field(default_factory=dict)
-
-    @property
-    def parameters_end(self) -> int:
-        """Where the parameters end in z (inputs and deadlines follow)."""
-        return self.z.shape[0] - 3 * len(self.input_slots) - len(self.deadline_slots)
-
-
-def analyse(automaton: "Automaton", reverse: bool = False) -> Analysis:
-    """Parse every expression of the automaton; raises ModelError on any problem.
-
-    ``reverse=True`` builds the time-reversed automaton for backward runs: z[0] is
-    tau = -t, every expression reads t = -tau, and the flows are negated."""
-    tau = ca.SX.sym("t")
-    t = -tau if reverse else tau
-    state_syms = {s: ca.SX.sym(s) for s in automaton.states}
-    discrete_syms = {s: ca.SX.sym(s) for s in automaton.discrete}
-    scalar_params: dict[str, ca.SX] = {}
-    arrays: dict[str, list[ca.SX]] = {}
-    param_slices: dict[str, slice] = {}
-    z_parts = [tau, *state_syms.values(), *discrete_syms.values()]
-    names = ["t", *state_syms, *discrete_syms]
-    for pname, value in automaton.params.items():
-        start = len(z_parts)
-        if isinstance(value, tuple):
-            arrays[pname] = [ca.SX.sym(f"{pname}[{k}]") for k in range(len(value))]
-            z_parts.extend(arrays[pname])
-            names.extend(f"{pname}[{k}]" for k in range(len(value)))
-        else:
-            scalar_params[pname] = ca.SX.sym(pname)
-            z_parts.append(scalar_params[pname])
-            names.append(pname)
-        param_slices[pname] = slice(start, len(z_parts))
-    inputs: dict[str, ca.SX] = {}
-    input_slots: dict[str, int] = {}
-    for uname in automaton.inputs:
-        value, slope, begin = ca.SX.sym(uname), ca.SX.sym(f"{uname}.slope"), ca.SX.sym(f"{uname}.start")
-        input_slots[uname] = len(z_parts)
-        z_parts.extend((value, slope, begin))
-        names.extend((uname, f"{uname}.slope", f"{uname}.start"))
-        inputs[uname] = value + slope * (t - begin)
-    # One deadline per concrete may transition (a family's members are chosen one by one),
-    # keyed by its number among the concrete transitions (the order of the loop below).
-    deadlines: dict[int, ca.SX] = {}
-    deadline_slots: dict[int, int] = {}
-    number = 0
-    for tr in automaton.transitions:
-        for _ in _members(automaton, tr):
-            if not tr.urgent:
-                deadlines[number] = ca.SX.sym(f"deadline[{number}]")
-                deadline_slots[number] = len(z_parts)
-                z_parts.append(deadlines[number])
-                names.append(f"deadline[{number}]")
-            number += 1
-    z = ca.vertcat(*z_parts)
-    base = {"t": t, **state_syms, **discrete_syms, **scalar_params, **inputs}
-    all_states = list(automaton.states) + list(automaton.discrete)
-    current = {**state_syms, **discrete_syms}
-
-    modes: dict[str, ModeInfo] = {}
-    grids: set[str] = set()  # filled by the parser as it meets interp/interp2
-    for number, mode in enumerate(automaton.modes):
-        where = f"mode '{mode.name}'"
-        scope = Scope(names=dict(base), arrays=dict(arrays), grids=grids)
-        outputs: dict[str, ca.SX] = {}
-        output_arrays: dict[str, list[ca.SX]] = {}
-        for oname in _output_order(mode, where):
-            text = mode.outputs[oname]
-            if isinstance(text, str):
-                outputs[oname] = parse_number(text, scope, f"{where}, output '{oname}'")
-                scope.names[oname] = outputs[oname]
-                continue
-            (index, over), = text["foreach"].items()
-            if index in scope.names or index in scope.arrays:
-                raise ModelError(f"{where}, output '{oname}': foreach index '{index}' clashes with another name")
-            if isinstance(over, str) and (over not in automaton.params or not isinstance(automaton.params[over], tuple)):
-                raise ModelError(f"{where}, output '{oname}': foreach '{index}' ranges over '{over}', "
-                                 "which is not a parameter array")
-            count = _family_size(automaton, over)
-            elements = []
-            for k in range(count):
-                scope.names[index] = ca.SX(float(k))
-                elements.append(parse_number(text["value"], scope, f"{where}, output '{oname}[{k}]'"))
-            scope.names.pop(index, None)
-            output_arrays[oname] = elements
-            scope.arrays[oname] = elements
-        flow = [parse_number(mode.flow[s], scope, f"{where}, flow of '{s}'") if s in mode.flow else ca.SX(0.0)
-                for s in automaton.states]
-        if reverse:
-            flow = [-f for f in flow]
-        invariant = None
-        if mode.invariant is not None:
-            invariant = parse_condition(mode.invariant, scope, f"{where}, invariant")
-        event_specs = list(mode.events) + list(automaton.events)
-        event_atoms = []
-        for spec in event_specs:
-            g = parse_number(spec.expr, scope, f"{where}, event '{spec.name}'")
-            event_atoms.append(Relation(g, "eq", spec.name, g == 0, ca.fabs(g)))
-        modes[mode.name] = ModeInfo(mode.name, number, mode.terminal, ca.vertcat(*flow) if flow else ca.SX(0, 1),
-                                    outputs, invariant, [], output_arrays=output_arrays, scope=scope,
-                                    event_specs=event_specs, event_atoms=event_atoms)
-
-    transitions: list[TransitionInfo] = []
-    for template, tr in enumerate(automaton.transitions):
-        source = modes[tr.source]
-        index_name = next(iter(tr.foreach)) if tr.foreach is not None else None
-        for k in _members(automaton, tr):
-            scope = Scope(names=dict(base), arrays={**arrays, **source.output_arrays}, grids=grids)
-            scope.names.update(source.outputs)
-            label = tr.name if k is None else f"{tr.name}[{k}]"
-            if k is not None:
-                scope.names[index_name] = ca.SX(float(k))
-            where = f"transition '{label}'"
-            guard = written = parse_condition(tr.guard, scope, f"{where}, guard")
-            if len(transitions) in deadlines:
-                # A may transition: the policy's deadline is one more relation of its guard, located
-                # like any other (hybrid.signals does the same for inputs' pieces).
-                when = deadlines[len(transitions)]
-                guard = And((guard, Relation(when - t, "le", f"t >= deadline of '{tr.name}'", t >= when,
-                                             ca.fabs(t) + ca.fabs(when))))
-            new_values = []
-            for s in all_states:
-                if s in tr.reset:
-                    new_values.append(parse_number(tr.reset[s], scope, f"{where}, reset of '{s}'"))
-                else:
-                    new_values.append(current[s])
-            info = TransitionInfo(len(transitions), template, k, label, tr.source, tr.target, tr.priority,
-                                  guard, ca.vertcat(*new_values) if new_values else ca.SX(0, 1), tr.urgent, written)
-            transitions.append(info)
-            source.transitions.append(info)
-
-    for info in modes.values():
-        conditions = ([info.invariant] if info.invariant is not None else []) + [tr.guard for tr in info.transitions]
-        info.relations, info.atom_index = _distinct_relations([rel for cond in conditions for rel in relations(cond)], z)
-        # Events are never shared with guards: their crossings are recorded, not decided on.
-        info.event_relations = list(range(len(info.relations), len(info.relations) + len(info.event_atoms)))
-        info.relations += info.event_atoms
-        if len(info.relations) > limits.MAX_RELATIONS:
-            raise ModelError(f"mode '{info.name}': {len(info.relations)} distinct relations in its guards, invariant "
-                             f"and events, more than the {limits.MAX_RELATIONS} a mode may have (hybrid.limits)")
-
-    return Analysis(z, names, len(state_syms), len(discrete_syms), param_slices, modes, transitions,
-                    frozenset(grids), input_slots, deadline_slots)
-
-
-def _family_size(automaton: "Automaton", over: str | int) -> int:
-    """The members of a family ranging over the parameter array ``over`` (or 0..over-1)."""
-    return len(automaton.params[over]) if isinstance(over, str) else int(over)
-
-
-def _members(automaton: "Automaton", tr) -> list[int | None]:
-    """The family indices of a transition, in order ([None]: not a family)."""
-    if tr.foreach is None:
-        return [None]
-    (_, over), = tr.foreach.items()
-    return list(range(_family_size(automaton, over)))
-
-
-def _output_order(mode, where: str) -> list[str]:
-    """The outputs in an order where each comes after those it uses (declaration
-    order among independent ones), so that a file's key order does not matter."""
-    import ast
-
-    import networkx as nx
-
-    from .grammar import parse_expression
-
-    graph = nx.DiGraph()
-    graph.add_nodes_from(mode.outputs)
-    for name, value in mode.outputs.items():
-        text = value if isinstance(value, str) else value["value"]
-        try:
-            tree = parse_expression(text.strip(), where)
-        except ModelError:
-            continue  # reported with its column when the output is parsed
-        used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
-        graph.add_edges_from((other, name) for other in used if other in mode.outputs and other != name)
-    try:
-        position = {name: k for k, name in enumerate(mode.outputs)}
-        return list(nx.lexicographical_topological_sort(graph, key=position.get))
-    except nx.NetworkXUnfeasible:
-        cycle = " -> ".join(a for a, _ in nx.find_cycle(graph))
-        raise ModelError(f"{where}, outputs: they depend on each other in a cycle ({cycle})") from None
-
-
-def parameter_vector(automaton: "Automaton", analysis: Analysis, overrides: dict[str, Any] | None = None) -> np.ndarray:
-    """The parameter part of z, from the automaton's values and optional overrides."""
-    values = dict(automaton.params)
-    for key, value in (overrides or {}).items():
-        if key not in values:
-            raise ModelError(f"params: unknown parameter '{key}' (known: {', '.join(values) or 'none'})")
-        from .validate import param_value
-        new = param_value(key, value)
-        if isinstance(new, tuple) != isinstance(values[key], tuple) or (
-                isinstance(new, tuple) and len(new) != len(values[key])):
-            raise ModelError(f"params: '{key}' must keep its shape (use automaton.with_params to change an array's length)")
-        values[key] = new
-    out = []
-    for key in automaton.params:
-        value = values[key]
-        out.extend(value if isinstance(value, tuple) else (value,))
-    return np.asarray(out, dtype=float)
-
-
-#: Points of the in-step scan at simulate's default event_samples (4 interior points and the ends).
-DEFAULT_SCAN_POINTS = 6
 
 
 class Compiled:
@@ -363,32 +99,15 @@ class Compiled:
             out = ca.vertcat(*info.outputs.values()) if info.outputs else ca.SX(0, 1)
             self.outputs[name] = ca.Function(f"outputs_{info.number}", [z], [ca.cse(out)])
         self._resets: dict[int, ca.Function] = {}
-        self._native: NativeView | None = None
+        self._native = None  # hybrid.native.NativeView, made by native()
 
-    def native(self) -> "NativeView":
+    def native(self):
         """This automaton's per-step functions as machine code (hybrid.native; built once,
         cached on disk); raises hybrid.native.NativeUnavailable where no compiler works."""
         if self._native is None:
-            from .native import native
+            from .native import native_view
 
-            kinds = ("flow", "step_check", "relation_state", "step_state", "relation_values", "conditions")
-            functions = {f"{kind}:{mode}": densified(getattr(self, kind)[mode]) for kind in kinds for mode in self.flow}
-            # (The scan of a mode of few relations stays on the virtual machine: compiled, one flat
-            # function over all its points, it tripled the compile time of the ball (to 2 s) for 3 %
-            # of its run; a 10-obstacle navigation model's took 2 minutes.)
-            points = DEFAULT_SCAN_POINTS
-            # A mode of many relations: its scan maps the relation state (compiled above) over the
-            # points and one interval's tests over the intervals; the tests are compiled alone.
-            functions.update({f"scan_interval:{mode}": crossing.scan_interval(self.relation_state[mode],
-                                                                             self.condition_sets[mode])
-                              for mode in self.flow if crossing.split(len(self.analysis.modes[mode].relations))})
-            built, library, symbols = native(functions)
-            self._native = NativeView(self, {kind: {mode: built[f"{kind}:{mode}"] for mode in self.flow}
-                                             for kind in kinds}, library, symbols)
-            self._native.scans = {(mode, points): built[f"step_scan:{mode}"] for mode in self.flow
-                                  if f"step_scan:{mode}" in built}
-            self._native.intervals = {mode: built[f"scan_interval:{mode}"] for mode in self.flow
-                                      if f"scan_interval:{mode}" in built}
+            self._native = native_view(self)
         return self._native
 
     def reset(self, number: int) -> ca.Function:
@@ -422,95 +141,6 @@ class Compiled:
             self._scans[key] = crossing.step_scan(self.relation_state[mode], self.condition_sets[mode],
                                                   self.analysis.z.shape[0], points)
         return self._scans[key]
-
-
-class NativeView:
-    """A :class:`Compiled` whose per-step functions are machine code; everything else (the
-    scans, resets and Jacobians built on first use) is the Compiled's own."""
-
-    def __init__(self, comp: Compiled, functions: dict[str, dict[str, ca.Function]], library, symbols) -> None:
-        self._comp = comp
-        # the library file and each function's symbol in it ("kind:mode"), for hybrid.stepper
-        self.library, self.symbols = library, symbols
-        self.scans: dict = {}
-        self.intervals: dict = {}
-        self._mapped: dict = {}
-        for kind, by_mode in functions.items():
-            setattr(self, kind, by_mode)
-
-    def __getattr__(self, name: str):
-        return getattr(self._comp, name)
-
-    def step_scan(self, mode: str, points: int) -> ca.Function:
-        """The compiled scan on the default number of points; in a mode of many relations the
-        scan of compiled relation states and tests; else the Compiled's own."""
-        if (mode, points) in self.scans:
-            return self.scans[mode, points]
-        if mode in self.intervals:
-            key = (mode, points)
-            if key not in self._mapped:
-                self._mapped[key] = crossing.step_scan(self.relation_state[mode], self.condition_sets[mode],
-                                                       self.analysis.z.shape[0], points, self.intervals[mode])
-            return self._mapped[key]
-        return self._comp.step_scan(mode, points)
-
-
-def relation_index(info: ModeInfo) -> dict[int, int]:
-    """id(relation atom) -> its position among the mode's relations.  Atoms
-    of different guards with the same kind and g share one position."""
-    return info.atom_index
-
-
-def relation_key(rel: Relation) -> tuple[str, str]:
-    """What makes two relation atoms one: the kind and the exact expression graph.
-    ``str(g)`` is no key: CasADi prints constants to about six digits, so
-    ``u >= 100.0001`` and ``u >= 100.0004`` would print alike.  CasADi's own
-    serialisation keeps every constant to the bit (and the symbols by name, which
-    are unique within an automaton)."""
-    return rel.kind, rel.g.serialize()
-
-
-def _distinct_relations(atoms: list[Relation], z: ca.SX) -> tuple[list[Relation], dict[int, int]]:
-    """The distinct relations among ``atoms`` (first appearance order) and id(atom) ->
-    position.  Two atoms are one when their kind and g are the same expression
-    (:func:`relation_key`).  Serialising every g is quadratic in a family's size (each g
-    holds the mode's shared outputs: 27 of the 48 s a 100-obstacle navigation model took
-    to build), so candidates are found by g's values at two random points, exactly, and
-    only atoms whose values agree are compared by their serialisation."""
-    objects = list({id(r): r for r in atoms}.values())
-    if not objects:
-        return [], {}
-    values = ca.Function("fingerprint", [z], [ca.vertcat(*[r.g for r in objects])])
-    rng = np.random.default_rng(0)
-    prints = np.hstack([np.asarray(values(rng.uniform(0.3, 1.7, z.shape[0]))) for _ in range(2)])
-    distinct: list[Relation] = []
-    index: dict[int, int] = {}
-    buckets: dict[tuple, list[int]] = {}
-    serialised: dict[int, tuple[str, str]] = {}
-
-    def key_of(position: int) -> tuple[str, str]:
-        if position not in serialised:
-            serialised[position] = relation_key(distinct[position])
-        return serialised[position]
-
-    for rel, row in zip(objects, prints):
-        # a g not finite at the random points (a log, a sqrt) is bucketed by its serialisation
-        bucket = (rel.kind, tuple(row)) if np.all(np.isfinite(row)) else relation_key(rel)
-        same = None
-        for position in buckets.get(bucket, ()):
-            other = distinct[position]
-            # One text parsed twice in one scope (a family's shared atom) gives graphs equal down
-            # to the shared nodes it names, which a comparison to a small depth sees.
-            if ca.is_equal(other.g, rel.g, 0) or (other.text == rel.text and ca.is_equal(other.g, rel.g, 32)) \
-                    or key_of(position) == relation_key(rel):
-                same = position
-                break
-        if same is None:
-            same = len(distinct)
-            distinct.append(rel)
-            buckets.setdefault(bucket, []).append(same)
-        index[id(rel)] = same
-    return distinct, index
 
 
 def _conditions(info: ModeInfo) -> ca.Function:

@@ -402,7 +402,7 @@ def step_scan(state: ca.Function, conditions: Conditions, nz: int, points: int,
     flat function, cheaper to call (12 µs against 35 µs on the ball).  ``interval``: the
     tests of one interval (:func:`scan_interval`), for a mode of many relations."""
     if split(conditions.kinds.m):
-        # (``state`` and ``interval`` may be compiled functions: hybrid.compile.NativeView)
+        # (``state`` and ``interval`` may be compiled functions: hybrid.native.NativeView)
         interval = interval or scan_interval(state, conditions)
         Z, tol = ca.MX.sym("Z", nz, points), ca.MX.sym("tols", 3)
         R = state.map(points)(Z, ca.repmat(tol, 1, points))

@@ -49,12 +49,19 @@ class Flows:
             matrix[:, i] = min(columns, key=lambda column: float(np.abs(column).max()))
         return matrix
 
+    def first_step_at(self, t: float) -> float | None:
+        """The user's first step for a flow from t (None: the stepper chooses)."""
+        if self.first_step is None:
+            return None
+        # scipy rejects a first step longer than the span: after a jump near t_final the
+        # span left is shorter than the step the user asked for at the start.
+        return min(self.first_step, self.horizon - t)
+
     def solver_options(self, rt: ModeRuntime, t: float) -> dict:
         options = dict(rt.driver[1])
-        if self.first_step is not None:
-            # scipy rejects a first step longer than the span: after a jump near t_final the
-            # span left is shorter than the step the user asked for at the start.
-            options["first_step"] = min(self.first_step, self.horizon - t)
+        first = self.first_step_at(t)
+        if first is not None:
+            options["first_step"] = first
         return options
 
     def driver(self, rt: ModeRuntime) -> tuple:
@@ -191,7 +198,7 @@ class Flows:
                                     np.concatenate([y_new, discrete]))
             else:
                 crawling = 0
-            outcome, disarmed, dense = self.examine(rt, segment, t_prev, y_prev, t_new, y_new, discrete, disarmed,
+            outcome, disarmed, dense = self.after_step(rt, segment, t_prev, y_prev, t_new, y_new, discrete, disarmed,
                                                     solver.dense_output, j)
             if outcome is not None:
                 return outcome
@@ -216,7 +223,7 @@ class Flows:
                 x_end = np.concatenate([y_new, discrete])
                 return t_new, x_end, disarmed, "t_final", None
 
-    def examine(self, rt: ModeRuntime, segment: Segment, t_prev: float, y_prev: np.ndarray, t_new: float,
+    def after_step(self, rt: ModeRuntime, segment: Segment, t_prev: float, y_prev: np.ndarray, t_new: float,
                 y_new: np.ndarray, discrete: np.ndarray, disarmed: int | None, dense_of, j: int,
                 checked: bool = False) -> tuple:
         """One accepted step from (t_prev, y_prev) to (t_new, y_new): the per-step check (already

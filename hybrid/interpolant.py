@@ -38,9 +38,7 @@ def scalar_interpolant(dense) -> Callable[[float], np.ndarray]:
     kind = type(dense)
     try:
         if kind is RkDenseOutput or kind is RadauDenseOutput:
-            t_old, h, y_old, Q = float(dense.t_old), float(dense.h), dense.y_old, dense.Q
-            # Radau's Q already carries the step length (scipy: "we don't multiply by h").
-            scale = h if kind is RkDenseOutput else 1.0
+            t_old, h, y_old, Q, scale = _polynomial(dense)
             powers = np.arange(1, Q.shape[1] + 1, dtype=float)
 
             def rk(t: float) -> np.ndarray:
@@ -75,6 +73,14 @@ def scalar_interpolant(dense) -> Callable[[float], np.ndarray]:
     return lambda t: np.asarray(dense(t)).reshape(-1)
 
 
+def _polynomial(dense) -> tuple[float, float, np.ndarray, np.ndarray, float]:
+    """(t_old, h, y_old, Q, scale) of a Runge-Kutta or Radau step: ``y = scale Q x^k + y_old``
+    with ``x = (t - t_old) / h``; Radau's Q already carries the step length (scipy: "we
+    don't multiply by h")."""
+    h = float(dense.h)
+    return float(dense.t_old), h, dense.y_old, dense.Q, (h if type(dense) is RkDenseOutput else 1.0)
+
+
 def points_interpolant(dense) -> Callable[[np.ndarray], np.ndarray]:
     """``y(ts)`` (states by rows, times by columns, as ``dense(ts)``) for an array of times: the
     in-step scan's points.  The Runge-Kutta and Radau interpolants get the powers of the
@@ -93,10 +99,9 @@ def points_interpolant(dense) -> Callable[[np.ndarray], np.ndarray]:
     kind = type(dense)
     if kind is RkDenseOutput or kind is RadauDenseOutput:
         try:
-            t_old, h, y_old, Q = float(dense.t_old), float(dense.h), dense.y_old, dense.Q
+            t_old, h, y_old, Q, scale = _polynomial(dense)
         except AttributeError:  # another scipy layout
             return lambda ts: np.asarray(dense(ts))
-        scale = h if kind is RkDenseOutput else 1.0
         powers = np.arange(1, Q.shape[1] + 1, dtype=float)[:, None]
 
         def many(ts: np.ndarray) -> np.ndarray:

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from . import crossing
+
 FLAGS = ("-O1", "-shared", "-fPIC")
 _FAILED: dict[str, str] = {}
 
@@ -49,68 +51,106 @@ def compiler() -> str:
     return os.environ.get("CC") or "cc"
 
 
+#: The functions a run calls at every solver step, compiled for every mode.
+KINDS = ("flow", "step_check", "relation_state", "step_state", "relation_values", "conditions")
+
+
+class NativeView:
+    """A Compiled (hybrid.compile) whose per-step functions are machine code; everything else
+    (resets and Jacobians built on first use, the scans of small modes) is the Compiled's own."""
+
+    def __init__(self, comp, functions: dict[str, ca.Function], library: Path, symbols: dict[str, str]) -> None:
+        self._comp = comp
+        # the library file and each function's symbol in it ("kind:mode"), for hybrid.stepper
+        self.library, self.symbols = library, symbols
+        for kind in KINDS:
+            setattr(self, kind, {mode: functions[f"{kind}:{mode}"] for mode in comp.flow})
+        self._intervals = {mode: functions[f"scan_interval:{mode}"] for mode in comp.flow
+                           if f"scan_interval:{mode}" in functions}
+        self._scans: dict[tuple[str, int], ca.Function] = {}
+
+    def __getattr__(self, name: str):
+        return getattr(self._comp, name)
+
+    def step_scan(self, mode: str, points: int) -> ca.Function:
+        """In a mode of many relations, the scan of the compiled relation state and interval
+        tests (hybrid.crossing.step_scan); else the Compiled's own."""
+        if mode not in self._intervals:
+            return self._comp.step_scan(mode, points)
+        if (mode, points) not in self._scans:
+            self._scans[mode, points] = crossing.step_scan(self.relation_state[mode], self.condition_sets[mode],
+                                                           self.analysis.z.shape[0], points, self._intervals[mode])
+        return self._scans[mode, points]
+
+
+def native_view(comp) -> NativeView:
+    """The per-step functions of a Compiled, compiled into one library and loaded.  A mode of many
+    relations (hybrid.crossing.split) also gets its interval tests compiled: its scan maps them
+    and the compiled relation state.  A small mode's scan stays on the virtual machine (one flat
+    function over all its points, it tripled a small model's compile time for a few per cent of
+    its run; a 10-obstacle navigation model's took two minutes)."""
+    from .compile import densified
+
+    functions = {f"{kind}:{mode}": densified(getattr(comp, kind)[mode]) for kind in KINDS for mode in comp.flow}
+    functions.update({f"scan_interval:{mode}": crossing.scan_interval(comp.relation_state[mode],
+                                                                     comp.condition_sets[mode])
+                      for mode in comp.flow if crossing.split(len(comp.analysis.modes[mode].relations))})
+    return NativeView(comp, *native(functions))
+
+
 def native(functions: dict[str, ca.Function]) -> tuple[dict[str, ca.Function], Path, dict[str, str]]:
     """The same functions (name -> Function), compiled to one shared library and loaded; the
-    library and the functions' symbols in it (:func:`native_library`)."""
-    library, symbols = native_library(functions)
+    library and the functions' symbols in it."""
+    digest = hashlib.sha256()
+    digest.update(ca.__version__.encode())
+    for name in sorted(functions):
+        digest.update(name.encode())
+        digest.update(functions[name].serialize().encode())
+    key = digest.hexdigest()[:24]
+    # one symbol per function in the library: the names CasADi gave them repeat across modes
+    symbols = {name: f"f{k}_{key}" for k, name in enumerate(sorted(functions))}
+
+    def generate(work: str) -> Path:
+        generator = ca.CodeGenerator(f"hybrid_{key}.c", {"with_header": False})
+        for name, function in functions.items():
+            generator.add(_renamed(function, symbols[name]))
+        generator.generate(work + os.sep)
+        return Path(work) / f"hybrid_{key}.c"
+
+    library = _cached_library(f"hybrid_{key}", generate)
     try:
         return {name: ca.external(symbols[name], str(library)) for name in functions}, library, symbols
     except RuntimeError as exc:
         raise NativeUnavailable(f"the compiled library {library} could not be loaded: {exc}") from None
 
 
-def native_library(functions: dict[str, ca.Function]) -> tuple[Path, dict[str, str]]:
-    """The shared library holding the functions (built on first use, cached), and the symbol
-    of each function in it (hybrid.stepper calls them from C)."""
-    cc = _compiler()
-    digest = hashlib.sha256()
-    digest.update(ca.__version__.encode())
-    digest.update(" ".join(FLAGS).encode())
-    for name in sorted(functions):
-        digest.update(name.encode())
-        digest.update(functions[name].serialize().encode())
-    key = digest.hexdigest()[:24]
-    if key in _FAILED:
-        raise NativeUnavailable(_FAILED[key])
-    # one symbol per function in the library: the names CasADi gave them repeat across modes
-    symbols = {name: f"f{k}_{key}" for k, name in enumerate(sorted(functions))}
-    library = cache_folder() / f"hybrid_{key}.so"
-    if not library.exists():
-        renamed = {name: _renamed(functions[name], symbols[name]) for name in functions}
-
-        def generate(work: str) -> Path:
-            generator = ca.CodeGenerator(f"hybrid_{key}.c", {"with_header": False})
-            for f in renamed.values():
-                generator.add(f)
-            generator.generate(work + os.sep)
-            return Path(work) / f"hybrid_{key}.c"
-
-        try:
-            _build(generate, library, cc)
-        except NativeUnavailable as exc:
-            _FAILED[key] = str(exc)  # not tried again in this process
-            raise
-    return library, symbols
-
-
 def source_library(source: Path) -> Path:
     """A C source file of this package compiled into a shared library (cached by its text)."""
-    cc = _compiler()
     text = source.read_text()
-    key = hashlib.sha256((text + " ".join(FLAGS) + cc).encode()).hexdigest()[:24]
-    if key in _FAILED:
-        raise NativeUnavailable(_FAILED[key])
-    library = cache_folder() / f"{source.stem}_{key}.so"
-    if not library.exists():
-        def generate(work: str) -> Path:
-            target = Path(work) / source.name
-            target.write_text(text)
-            return target
 
+    def generate(work: str) -> Path:
+        target = Path(work) / source.name
+        target.write_text(text)
+        return target
+
+    return _cached_library(f"{source.stem}_{hashlib.sha256(text.encode()).hexdigest()[:24]}", generate)
+
+
+def _cached_library(stem: str, generate) -> Path:
+    """The library ``stem`` (a name that hashes what it is built from) in the cache folder,
+    built on first use by compiling ``generate(folder)``; a failure is remembered for the
+    process and raised as NativeUnavailable."""
+    cc = _compiler()
+    # the compiler and its flags are part of what the library is built from
+    stem = f"{stem}_{hashlib.sha256((cc + ' '.join(FLAGS)).encode()).hexdigest()[:8]}"
+    if stem in _FAILED:
+        raise NativeUnavailable(_FAILED[stem])
+    library = cache_folder() / f"{stem}.so"
+    if not library.exists():
         try:
             _build(generate, library, cc)
         except NativeUnavailable as exc:
-            _FAILED[key] = str(exc)
+            _FAILED[stem] = str(exc)  # not tried again in this process
             raise
     return library
 

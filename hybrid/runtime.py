@@ -11,7 +11,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .compile import Evaluator, ModeInfo, TransitionInfo
+from .analysis import ModeInfo, TransitionInfo
+from .compile import Evaluator
 from .crossing import split
 from .expr import RelationKinds, relations
 from .trajectory import Jump, Segment

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from .compile import Evaluator, compiled, parameter_vector
+from .analysis import parameter_vector
+from .compile import Evaluator, compiled
 from .errors import ModelError
 from .model import Automaton
 from .run import METHODS, TERMINATIONS, Run

@@ -167,11 +167,6 @@ class ModeStepper:
         Q = self.qs[:4 * n * count].reshape(count, n, 4).copy()
         return [RkDenseOutput(ts[k], ts[k + 1], starts[k], Q[k]) for k in range(count)]
 
-    def dense_of_sample(self, k: int, t_old: float, y_old: np.ndarray) -> RkDenseOutput:
-        """The dense output of the buffer's k-th step, which started at (t_old, y_old)."""
-        n = self.n
-        return RkDenseOutput(t_old, float(self.ts[k]), y_old, self.qs[4 * n * k:4 * n * (k + 1)].reshape(n, 4).copy())
-
 
 class CompiledFlow:
     """A mixin of hybrid.run.Run (beside hybrid.flows.Flows, whose helpers it uses): the flow
@@ -193,18 +188,20 @@ class CompiledFlow:
         stepper = rt.stepper
         if stepper is None:
             stepper = rt.stepper = ModeStepper(rt, self.comp, z, nc, self.dense_output or self.t_eval is not None)
+            # what stays put over a run
+            ctx = stepper.ctx
+            ctx.rtol, ctx.atol, ctx.max_step = self.stepper_rtol, self.options["atol"], self.options["max_step"]
+            ctx.crawl, ctx.crawl_steps = self.crawl_length(), CRAWL_STEPS
         ctx = stepper.ctx
         ctx.t, ctx.t_bound = t, self.horizon
         stepper.y[:] = y0
         stepper.f[:] = self.start_rate
-        ctx.rtol, ctx.atol, ctx.max_step = self.stepper_rtol, self.options["atol"], self.options["max_step"]
-        ctx.crawl, ctx.crawl_steps, ctx.crawling = self.crawl_length(), CRAWL_STEPS, 0
-        ctx.nfev, ctx.steps = 1, 0
+        ctx.crawling, ctx.nfev, ctx.steps = 0, 1, 0
         counts = self.counts
         base = counts["steps"]
         ctx.steps_left = self.max_steps - base if self.max_steps is not None else -1
-        options = self.solver_options(rt, t)
-        ctx.h_abs = options["first_step"] if "first_step" in options else stepper.initial_step()
+        first = self.first_step_at(t)
+        ctx.h_abs = first if first is not None else stepper.initial_step()
         if rt.m:
             self.load(t, x)
             rt.prev[0] = t
@@ -217,19 +214,19 @@ class CompiledFlow:
             code = stepper.run()
             count = ctx.count
             counts["steps"] = base + ctx.steps
+            counts["nfev"] += ctx.nfev
+            ctx.nfev = 0
             if count:
                 ts = stepper.ts[:count]
                 ys = stepper.ys[:count * nc].reshape(count, nc)
+                denses = stepper.dense_outputs(count, t_last, y_last) if keep else None
                 if self.t_eval is not None:
-                    for k in range(count):
-                        dense = stepper.dense_of_sample(k, t_last, y_last)
+                    for k, dense in enumerate(denses):
                         self.finish_segment(segment, dense, float(ts[k]))
-                        self.record_flow(t_last, float(ts[k]), dense, ys[k].copy(), j, discrete)
-                        t_last = float(ts[k])
-                        y_last = ys[k].copy() if nc else y_last
+                        self.record_flow(float(dense.t_old), float(ts[k]), dense, ys[k].copy(), j, discrete)
                 else:
                     if keep:
-                        segment.interpolants.extend(stepper.dense_outputs(count, t_last, y_last))
+                        segment.interpolants.extend(denses)
                         segment.times.extend(ts.tolist())
                     segment.t_end = float(ts[-1])
                     rec.t.extend(ts.tolist())
@@ -239,22 +236,19 @@ class CompiledFlow:
                     block[:, :nc] = ys
                     block[:, nc:] = discrete
                     rec.x.extend(block)
-                    t_last = float(ts[-1])
-                    if nc:
-                        y_last = block[-1, :nc].copy()
-            if count:
+                t_last = float(ts[-1])
+                if nc:
+                    y_last = ys[-1].copy()
                 # The check flags every step at whose end a guard may hold: after a step it did
                 # not flag, the held-back transition's guard is false, and it is released (what
-                # hybrid.flows.Flows.examine does on such a step).
+                # hybrid.flows.Flows.after_step does on such a step).
                 disarmed = None
             if code == EXAMINE:
-                counts["nfev"] += ctx.nfev
-                ctx.nfev = 0
                 t_new, y_new = ctx.t, stepper.y[:nc].copy()
                 y_prev = stepper.y_old[:nc].copy()
                 if self.max_steps is not None or self.time_limit is not None:
                     self.watch(ctx.t_old, t_new, y_new, discrete, None)
-                outcome, disarmed, dense = self.examine(rt, segment, ctx.t_old, y_prev, t_new, y_new, discrete,
+                outcome, disarmed, dense = self.after_step(rt, segment, ctx.t_old, y_prev, t_new, y_new, discrete,
                                                         disarmed, stepper.dense_of_last, j, checked=True)
                 if outcome is not None:
                     return outcome
@@ -269,8 +263,6 @@ class CompiledFlow:
                 if t_new < self.horizon:
                     continue
                 code = FINISHED
-            counts["nfev"] += ctx.nfev
-            ctx.nfev = 0
             if self.progress is not None:
                 self.progress.update(self.sign * (self.real(ctx.t) - self.real(self.t0)) - self.progress.n)
             if code == FINISHED:

@@ -19,7 +19,8 @@ from typing import Any
 
 import casadi as ca
 
-from .compile import Analysis, analysis_of, parameter_vector
+from .analysis import Analysis, parameter_vector
+from .compile import analysis_of
 from .errors import ModelError
 from .expr import BoolExpr, Scope, parse_condition, parse_number, to_text
 from .model import Automaton

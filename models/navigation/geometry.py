@@ -64,16 +64,18 @@ def _bisect(F, low: np.ndarray, high: np.ndarray, args: tuple) -> np.ndarray:
     leave the bracket and needs at most about 60 halvings."""
     low, high = low.copy(), high.copy()
     # Each point stops at its own tolerance, so that its result does not depend on the other
-    # points of the call (nearest_distance prunes pairs and must equal the unpruned minimum).
-    active = np.ones(low.shape, dtype=bool)
+    # points of the call (nearest_distance prunes pairs and must equal the unpruned minimum);
+    # F is evaluated on the points not yet there.
+    todo = np.arange(low.size)
     for _ in range(200):
-        middle = 0.5 * (low + high)
-        active &= ~(high - low <= 1e-15 + 4e-16 * np.abs(middle))
-        if not active.any():
+        middle = 0.5 * (low[todo] + high[todo])
+        going = ~(high[todo] - low[todo] <= 1e-15 + 4e-16 * np.abs(middle))
+        todo, middle = todo[going], middle[going]
+        if not todo.size:
             break
-        above = F(middle, *args) > 0.0
-        low = np.where(active & above, middle, low)
-        high = np.where(active & ~above, middle, high)
+        above = F(middle, *(a[todo] for a in args)) > 0.0
+        low[todo[above]] = middle[above]
+        high[todo[~above]] = middle[~above]
     return 0.5 * (low + high)
 
 
