@@ -117,7 +117,7 @@ class Flows:
         segment = Segment(j, self.mode, t, t, [t], [], discrete)
         self.rec.segments.append(segment)
         span = self.horizon - t
-        if 0.0 < span <= TINY_SPAN_ULPS * np.spacing(max(abs(t), abs(self.horizon))):
+        if 0.0 < span <= TINY_SPAN_ULPS * math.ulp(max(abs(t), abs(self.horizon))):
             # A jump landed a few ulps before t_final (0.5 + ... + 0.5 summed in floats): scipy's
             # LSODA rejects so short an interval ("illegal input"), and no guard can be crossed
             # in it beyond the event tolerance.  One explicit Euler step is exact to O(span^2).

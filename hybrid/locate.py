@@ -23,13 +23,14 @@ time order, each sub-interval is
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 from scipy import optimize
 
 from .interpolant import points_interpolant, scalar_interpolant
-from .runtime import EPS, ModeRuntime, finite
+from .runtime import EPS, ModeRuntime, any_true, finite
 
 TINY = 5e-324
 # Refinement scans per solver step at most: near the rounding level of a relation the
@@ -43,19 +44,28 @@ def resolution(t_a: float, t_b: float, step: float) -> float:
     return max(1e-6 * step, 64.0 * EPS * max(abs(t_a), abs(t_b)))
 
 
+def sign(value: float) -> float:
+    """``np.sign`` of a float, without numpy's scalar overhead."""
+    return 1.0 if value > 0.0 else -1.0 if value < 0.0 else value  # 0.0, -0.0 or NaN as np.sign
+
+
+def beyond(value: float, side: float) -> bool:
+    """``value`` has the sign ``side`` (1 or -1) or is zero: ``value == 0 or np.sign(value) ==
+    side`` without numpy's scalar overhead (NaN is on neither side)."""
+    return value == 0.0 or (value > 0.0 if side > 0.0 else value < 0.0 if side < 0.0 else False)
+
+
 def far_side(f: Callable[[float], float], root: float, t_end: float, side: float) -> float:
     """The first time from ``root`` towards ``t_end`` at which ``f`` has the sign ``side``
     of the bracket's far end (or is zero), in steps of a few ulps doubling: brentq
     returns a point within its tolerance of the crossing, on either side; the guard
     and the reset must see the state after it (also past a jump of f, such as an argmin)."""
-    value = f(root)
-    if value == 0.0 or np.sign(value) == side:
+    if beyond(f(root), side):
         return root
-    step = max(np.spacing(abs(root)), TINY)
+    step = max(math.ulp(abs(root)), TINY)
     while (root < t_end) if t_end > root else False:
         candidate = min(root + step, t_end)
-        value = f(candidate)
-        if value == 0.0 or np.sign(value) == side:
+        if beyond(f(candidate), side):
             return candidate
         step *= 2.0
     return t_end
@@ -66,19 +76,15 @@ def first_far(f: Callable[[float], float], far: float, near: float, side: float)
     float after ``near``: brentq stops within ``xtol + 4 eps |t|`` of the root, up to ten ulps
     of it where the bracket's ends are larger than the root (small times).  One evaluation
     when ``far`` is already there."""
-    def beyond(time: float) -> bool:
-        value = f(time)
-        return value == 0.0 or np.sign(value) == side
-
-    probe = float(np.nextafter(far, near))
-    if probe <= near or not beyond(probe) or beyond(near):
+    probe = math.nextafter(far, near)
+    if probe <= near or not beyond(f(probe), side) or beyond(f(near), side):
         return far
     hi = probe
     while True:
         middle = 0.5 * (near + hi)
         if middle <= near or middle >= hi:
             return hi
-        if beyond(middle):
+        if beyond(f(middle), side):
             hi = middle
         else:
             near = middle
@@ -87,12 +93,10 @@ def first_far(f: Callable[[float], float], far: float, near: float, side: float)
 def first_float(f: Callable[[float], float], t: float, t_a: float, side: float) -> bool:
     """Whether ``t`` is where :func:`far_side` and :func:`first_far` end: ``f`` has the sign
     ``side`` (or is zero) at t and not at the float before it (or t is the bracket's start)."""
-    def beyond(time: float) -> bool:
-        value = f(time)
-        return value == 0.0 or np.sign(value) == side
-
-    before = float(np.nextafter(t, t_a))
-    return beyond(t) and (before <= t_a or not beyond(before))
+    if not beyond(f(t), side):
+        return False
+    before = math.nextafter(t, t_a)
+    return before <= t_a or not beyond(f(before), side)
 
 
 class Scanner:
@@ -149,22 +153,21 @@ class Scanner:
         if not finite(R):
             k = int(np.nonzero(~np.isfinite(R).all(axis=1))[0][0])
             run.not_finite_relations(rt, ts[k], Y[k].copy(), R[k], discrete)
-        wanted = np.flatnonzero(status[:, 0])
-        if not wanted.size and disarmed is None and not rt.events:
+        flagged = status[:, 0].tolist()
+        if not any(flagged) and disarmed is None and not rt.events:
             return None, disarmed
         copied = False
         for k in range(len(ts) - 1):
-            if status[k, 0]:
-                if not copied:
-                    # A refinement or a probe below scans or evaluates into the same buffers.
-                    R, changed, hidden, uncertified, status, Y = (a.copy() for a in (R, changed, hidden, uncertified,
-                                                                                    status, Y))
-                    copied = True
+            if flagged[k]:
                 if y_of is None:
                     y_of = scalar_interpolant(dense)
                 left_t, right_t = ts[k], ts[k + 1]
-                alone = not uncertified[k].any()
+                alone = not any_true(uncertified[k])
                 if not (alone and resolved) and right_t - left_t > limit and self.budget > 0:
+                    if not copied:
+                        # The refinement scans into the same buffers (nothing else writes them).
+                        R, changed, hidden, uncertified, Y = (a.copy() for a in (R, changed, hidden, uncertified, Y))
+                        copied = True
                     self.budget -= 1
                     found, disarmed = self.interval(rt, dense, y_of, left_t, Y[k], right_t, Y[k + 1], discrete,
                                                     disarmed, limit, alone)
@@ -185,7 +188,7 @@ class Scanner:
                 disarmed):
         """A sub-interval with a truth change or a hidden crossing: probe, then locate.
         Returns (what fires, the held-back transition after the sub-interval)."""
-        if flips.any():
+        if any_true(flips):
             return self.bracket(rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete,
                                 disarmed)
         s_star = hidden.min()
@@ -198,7 +201,7 @@ class Scanner:
         R_star = self.run.state_at(rt, t_star, y_star)
         truth_star = rt.truth(t_star, R_star)
         flips = rt.changes(R_left, R_star, rt.truth(left_t, R_left), truth_star) & (hidden < 1.0)
-        if not flips.any():
+        if not any_true(flips):
             return None, disarmed
         found, disarmed = self.bracket(rt, y_of, left_t, t_star, y_left, y_star, R_left, R_star, flips, discrete,
                                        disarmed)
@@ -209,12 +212,13 @@ class Scanner:
         if rt.events:
             self.run.track_events(rt, R_star)
         back = rt.changes(R_star, R_right, truth_star, rt.truth(right_t, R_right))
-        if not back.any():
+        if not any_true(back):
             return None, disarmed
         return self.bracket(rt, y_of, t_star, right_t, y_star, y_right, R_star, R_right, back, discrete, disarmed)
 
     def bracket(self, rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed):
-        if (flips.sum() == 1 and rt.ordered[flips].all() and not rt.is_event[flips].any()
+        flipped = flips.nonzero()[0]
+        if (flipped.size == 1 and rt.ordered[flipped[0]] and not rt.is_event[flipped[0]]
                 and rt.quiet(rt.truth(right_t, R_right), disarmed)):
             # One inequality flipped and nothing holds after it: nothing could fire in
             # between, so there is no need to locate the flip.
@@ -266,9 +270,8 @@ class Scanner:
         # stages (hybrid.stepper.ModeStepper.crossing).
         stepper = rt.stepper if run.backend == "compiled" else None
         xtol = max(2.0 * EPS * max(abs(t_a), abs(t_b)), TINY)
-        for k in np.nonzero(changed)[0]:
-            k = int(k)
-            side_b = np.sign(g_b[k])
+        for k in changed.nonzero()[0].tolist():
+            side_b = sign(float(g_b[k]))
             if rt.is_event[k]:
                 before = signs[k] if signs is not None else 0.0
                 # An event is a change of the last non-zero sign (0: not known yet, at the
@@ -279,7 +282,7 @@ class Scanner:
             if partner in found and rt.ordered[k]:
                 crossings.append((found[partner], k, side_b))
                 continue
-            if np.sign(g_a[k]) == side_b:
+            if sign(float(g_a[k])) == side_b:
                 # The truth flipped inside the tolerance band without g changing sign: the
                 # bracket's end is the first point known to have the new truth, on the
                 # boundary to rounding.
@@ -299,7 +302,7 @@ class Scanner:
                 return value(time)[k]
 
             root = None if stepper is None else stepper.crossing(k, t_a, t_b, float(g_a[k]), float(g_b[k]), xtol,
-                                                                 4 * EPS, float(side_b))
+                                                                 4 * EPS, side_b)
             if root is None or not first_float(f, root, t_a, side_b):
                 # (the C search's float, unless this interpolation sees the crossing elsewhere)
                 root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS) if root is None else root

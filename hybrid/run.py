@@ -174,6 +174,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
                        "scanned_steps": 0, "scans": 0, "direct_steps": 0}
         self.active = None
         self._twins: dict[str, dict] = {}
+        self._twin_of: dict[tuple[int, str], int | None] = {}  # (transition, mode) -> its twin there
         self.signs: dict[str, np.ndarray] = {}
         self.event_counts: dict[str, int] = {}
         self.started = clock.monotonic()
@@ -416,12 +417,15 @@ class Run(Flows, CompiledFlow, RecordedEvents):
     def twin(self, tr: TransitionInfo, mode: str) -> int | None:
         """The transition out of ``mode`` that is ``tr`` again: the same label, guard, reset and
         family member (a component's transition in two product modes), or None."""
-        twins = self._twins.get(mode)
-        if twins is None:
-            twins = self._twins[mode] = {}
-            for other in self.analysis.modes[mode].transitions:
-                twins.setdefault(self._identity(other), other.number)
-        return twins.get(self._identity(tr))
+        key = (tr.number, mode)
+        if key not in self._twin_of:
+            twins = self._twins.get(mode)
+            if twins is None:
+                twins = self._twins[mode] = {}
+                for other in self.analysis.modes[mode].transitions:
+                    twins.setdefault(self._identity(other), other.number)
+            self._twin_of[key] = twins.get(self._identity(tr))
+        return self._twin_of[key]
 
     def _identity(self, tr: TransitionInfo) -> tuple:
         written = self.automaton.transitions[tr.template]

@@ -20,10 +20,23 @@ from .trajectory import Jump, Segment
 EPS = float(np.finfo(float).eps)
 
 
+#: Up to this many entries, finite() tests them one by one in Python: a numpy reduction costs
+#: about a microsecond whatever its size, several times the loop over a small mode's state.
+_SMALL = 24
+
+
 def finite(values: np.ndarray) -> bool:
+    if values.size <= _SMALL:
+        return all(map(math.isfinite, values.ravel().tolist()))
     # The sum is finite when every term is (inf - inf is nan): one reduction on the hot
     # path; only an overflowing sum of finite terms needs the elementwise test.
     return math.isfinite(values.sum()) or bool(np.isfinite(values).all())
+
+
+def any_true(values: np.ndarray) -> bool:
+    """``values.any()`` of a 1-D array, several times faster on a small one (``nonzero``
+    does not go through numpy's reduction machinery)."""
+    return values.nonzero()[0].size > 0
 
 
 class ModeRuntime:
@@ -124,7 +137,8 @@ class ModeRuntime:
 
     def enabled(self, values: np.ndarray, disarmed: int | None) -> list[TransitionInfo]:
         """The transitions whose guards hold in ``values`` (from evaluate), the held-back one excepted."""
-        return [self.transitions[k] for k in np.flatnonzero(values[:-1]) if self.transitions[k].number != disarmed]
+        transitions = self.transitions
+        return [transitions[k] for k in values[:-1].nonzero()[0].tolist() if transitions[k].number != disarmed]
 
     def guard_holds(self, number: int, truth: np.ndarray) -> bool:
         return bool(self.evaluate(truth)[self.position[number]])
