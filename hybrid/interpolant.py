@@ -6,7 +6,9 @@ alike (``np.asarray``, shape dispatch, and for the Runge-Kutta and Radau
 interpolants ``np.tile`` plus ``np.cumprod`` to build the powers of the
 normalised time), which costs several times the polynomial itself.  Here the
 same polynomials are evaluated for one scalar with the interpolant's own
-coefficients; any other interpolant falls back to calling it.  The formulas
+coefficients; any other interpolant falls back to calling it.  The Runge-Kutta and
+Radau ones take scipy's own operations (the powers as its cumulative product, its
+``np.dot``), so a scalar gives scipy's floats bit for bit.  The formulas
 are scipy's (``scipy/integrate/_ivp/rk.py`` (RK23, RK45, DOP853), ``radau.py``,
 ``lsoda.py``; BDF's goes through scipy);
 ``tests/test_interpolant.py`` checks them against scipy for every method, so
@@ -39,10 +41,15 @@ def scalar_interpolant(dense) -> Callable[[float], np.ndarray]:
     try:
         if kind is RkDenseOutput or kind is RadauDenseOutput:
             t_old, h, y_old, Q, scale = _polynomial(dense)
-            powers = np.arange(1, Q.shape[1] + 1, dtype=float)
+            order = Q.shape[1] - 1
 
             def rk(t: float) -> np.ndarray:
-                return scale * (Q @ (((t - t_old) / h) ** powers)) + y_old
+                # scipy's powers (np.cumprod: x, x*x, (x*x)*x, ...) and its np.dot, so the same floats
+                x = (t - t_old) / h
+                powers = [x]
+                for _ in range(order):
+                    powers.append(powers[-1] * x)
+                return scale * np.dot(Q, powers) + y_old
 
             return rk
         if kind is Dop853DenseOutput:
@@ -102,10 +109,15 @@ def points_interpolant(dense) -> Callable[[np.ndarray], np.ndarray]:
             t_old, h, y_old, Q, scale = _polynomial(dense)
         except AttributeError:  # another scipy layout
             return lambda ts: np.asarray(dense(ts))
-        powers = np.arange(1, Q.shape[1] + 1, dtype=float)[:, None]
+        order = Q.shape[1] - 1
 
         def many(ts: np.ndarray) -> np.ndarray:
-            return scale * (Q @ (((ts - t_old) / h)[None, :] ** powers)) + y_old[:, None]
+            x = (ts - t_old) / h
+            powers = np.empty((order + 1, len(x)))
+            powers[0] = x
+            for k in range(order):  # scipy's cumulative product, row by row
+                np.multiply(powers[k], x, out=powers[k + 1])
+            return scale * np.dot(Q, powers) + y_old[:, None]
 
         return many
     return lambda ts: np.asarray(dense(ts))
@@ -136,8 +148,11 @@ def steps_at(interpolants: list, which: np.ndarray, ts: np.ndarray) -> np.ndarra
         h = np.array([float(d.h) for d in chosen])[position]
         Q = np.stack([d.Q for d in chosen])[position]              # (points, n, order + 1)
         y_old = np.stack([d.y_old for d in chosen])[position]      # (points, n)
-        powers = np.arange(1, Q.shape[2] + 1, dtype=float)
-        p = ((ts - t_old) / h)[:, None] ** powers[None, :]          # (points, order + 1)
+        x = (ts - t_old) / h
+        p = np.empty((len(ts), Q.shape[2]))                          # (points, order + 1)
+        p[:, 0] = x
+        for k in range(Q.shape[2] - 1):  # scipy's cumulative product
+            np.multiply(p[:, k], x, out=p[:, k + 1])
         return h[:, None] * np.einsum("pnk,pk->pn", Q, p) + y_old
     rows = None
     for k in used:

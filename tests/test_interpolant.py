@@ -1,4 +1,5 @@
-"""hybrid.interpolant evaluates scipy's dense outputs exactly as scipy does."""
+"""hybrid.interpolant evaluates scipy's dense outputs exactly as scipy does (bit for bit, but for
+DOP853's scalar form)."""
 
 import numpy as np
 import pytest
@@ -22,15 +23,19 @@ def test_matches_scipy_on_every_step(method):
         dense = solver.dense_output()
         steps.append(dense)
         fast = scalar_interpolant(dense)
-        ts = dense.t_old + np.array([0.0, 0.2, 0.4, 0.6, 0.8, 1.0]) * (dense.t - dense.t_old)
+        ts = dense.t_old + np.array([0.0, 0.2, 0.4, 0.6, 0.8, 1.0, *np.linspace(0.01, 0.99, 12)]) * (dense.t - dense.t_old)
         many, expected_many = points_interpolant(dense)(ts), dense(ts)
         assert many.shape == expected_many.shape
-        np.testing.assert_allclose(many, expected_many, rtol=1e-13, atol=1e-15 * np.abs(expected_many).max())
-        for s in (0.0, 0.137, 0.5, 0.91, 1.0):
+        # scipy's own operations, so its floats bit for bit
+        np.testing.assert_array_equal(many, expected_many)
+        for s in (0.0, 0.137, 0.5, 0.91, 1.0, *np.linspace(0.01, 0.99, 12)):
             t = dense.t_old + s * (dense.t - dense.t_old)
             expected = dense(t)
             assert fast(t).shape == expected.shape
-            np.testing.assert_allclose(fast(t), expected, rtol=1e-13, atol=1e-15 * np.abs(expected).max())
+            if method == "DOP853":  # its nested form written as weights: equal to rounding
+                np.testing.assert_allclose(fast(t), expected, rtol=1e-13, atol=1e-15 * np.abs(expected).max())
+            else:
+                np.testing.assert_array_equal(fast(t), expected)
             checked += 1
     assert checked > 25  # enough steps, of every order the method reaches
     # all steps at once (the RK45 and RK23 ones through one vectorised polynomial)
