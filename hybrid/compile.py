@@ -241,7 +241,12 @@ class Evaluator:
     """
 
     def __init__(self, function: ca.Function, *inputs: np.ndarray) -> None:
-        function = densified(function)
+        # remembered on the function: every run makes its evaluators again
+        dense = getattr(function, "_hybrid_densified", None)
+        if dense is None:
+            dense = densified(function)
+            function._hybrid_densified = False if dense is function else dense  # (no reference cycle)
+        function = function if dense is False else dense
         self.results = []
         for k in range(function.n_out()):
             rows, cols = function.size_out(k)

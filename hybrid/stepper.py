@@ -83,18 +83,31 @@ def _work(lib: ctypes.CDLL, symbol: str) -> tuple[int, int, int, int]:
     return tuple(int(s.value) for s in sizes)
 
 
+_MODE_FUNCTIONS: dict[tuple[str, str], tuple] = {}
+
+
+def _mode_functions(view, mode: str) -> tuple[ctypes.CDLL, dict[str, int], np.ndarray]:
+    """(the model's library, the addresses of a mode's per-step functions in it, their largest
+    work sizes): looked up once per library and mode, not at every run."""
+    key = (str(view.library), mode)
+    if key not in _MODE_FUNCTIONS:
+        model = ctypes.CDLL(str(view.library))
+        symbols = {"flow": f"flow:{mode}", "check": f"step_check:{mode}", "values": f"relation_values:{mode}",
+                   "state": f"relation_state:{mode}"}
+        addresses = {name: _address(model, view.symbols[symbol]) for name, symbol in symbols.items()}
+        sizes = np.max([_work(model, view.symbols[symbol]) for symbol in symbols.values()], axis=0)
+        _MODE_FUNCTIONS[key] = (model, addresses, sizes)
+    return _MODE_FUNCTIONS[key]
+
+
 class ModeStepper:
     """The C context of one mode: its compiled functions' addresses and the arrays the stepper
     works in (kept here, so that they live as long as the context points to them)."""
 
     def __init__(self, rt, view, z: np.ndarray, nc: int, store_dense: bool) -> None:
         lib = library()
-        functions = view.symbols
-        model = ctypes.CDLL(str(view.library))
-        names = {"flow": f"flow:{rt.name}", "check": f"step_check:{rt.name}", "values": f"relation_values:{rt.name}",
-                 "state": f"relation_state:{rt.name}"}
+        model, addresses, sizes = _mode_functions(view, rt.name)
         self.lib, self.model = lib, model
-        sizes = np.max([_work(model, functions[key]) for key in names.values()], axis=0)
         n, m = max(nc, 1), rt.m
         self.arrays = arrays = {
             "arg": np.zeros(max(int(sizes[0]), 2), dtype=np.uintp), "res": np.zeros(max(int(sizes[1]), 2), dtype=np.uintp),
@@ -107,12 +120,10 @@ class ModeStepper:
         self.ctx = ctx = Context()
         for name, array in arrays.items():
             setattr(ctx, name, array.ctypes.data)
-        ctx.flow = _address(model, functions[names["flow"]])
+        ctx.flow = addresses["flow"]
         ctx.z = z.ctypes.data
         if m:
-            ctx.check = _address(model, functions[names["check"]])
-            ctx.values = _address(model, functions[names["values"]])
-            ctx.state = _address(model, functions[names["state"]])
+            ctx.check, ctx.values, ctx.state = addresses["check"], addresses["values"], addresses["state"]
             current, status = rt.check.results
             self.buffers = (rt.prev, current, status)
             ctx.prev, ctx.current, ctx.status = rt.prev.ctypes.data, current.ctypes.data, status.ctypes.data
