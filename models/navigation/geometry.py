@@ -43,13 +43,14 @@ def ellipse_distance(u: np.ndarray, v: np.ndarray, a, b) -> np.ndarray:
     if general.any():
         ug, vg, ag, bg = u[general], v[general], a[general], b[general]
 
-        def F(s, uu, vv, aa, bb):
-            return (aa * uu / (s + aa * aa)) ** 2 + (bb * vv / (s + bb * bb)) ** 2 - 1.0
+        def F(s, au, a2, bv, b2):
+            # (a u / (s + a²))² + (b v / (s + b²))² - 1, its products made once (the same floats)
+            return (au / (s + a2)) ** 2 + (bv / (s + b2)) ** 2 - 1.0
 
         low = -bg * bg + bg * vg
         high = -bg * bg + np.sqrt(ag * ag * ug * ug + bg * bg * vg * vg)
         high = np.maximum(high, low + 1e-300)
-        root = _bisect(F, low, high, (ug, vg, ag, bg))
+        root = _bisect(F, low, high, (ag * ug, ag * ag, bg * vg, bg * bg))
         x0 = ag * ag * ug / (root + ag * ag)
         x1 = bg * bg * vg / (root + bg * bg)
         out[general] = np.hypot(x0 - ug, x1 - vg)
@@ -64,18 +65,23 @@ def _bisect(F, low: np.ndarray, high: np.ndarray, args: tuple) -> np.ndarray:
     leave the bracket and needs at most about 60 halvings."""
     low, high = low.copy(), high.copy()
     # Each point stops at its own tolerance, so that its result does not depend on the other
-    # points of the call (nearest_distance prunes pairs and must equal the unpruned minimum);
-    # F is evaluated on the points not yet there.
-    todo = np.arange(low.size)
+    # points of the call (nearest_distance prunes pairs and must equal the unpruned minimum).
+    # The points still going are kept packed (most stop within a few halvings of each other,
+    # so the arrays are seldom repacked), and a point's bracket is written back when it stops.
+    index, lo, hi, packed = np.arange(low.size), low, high, args
     for _ in range(200):
-        middle = 0.5 * (low[todo] + high[todo])
-        going = ~(high[todo] - low[todo] <= 1e-15 + 4e-16 * np.abs(middle))
-        todo, middle = todo[going], middle[going]
-        if not todo.size:
-            break
-        above = F(middle, *(a[todo] for a in args)) > 0.0
-        low[todo[above]] = middle[above]
-        high[todo[~above]] = middle[~above]
+        middle = 0.5 * (lo + hi)
+        going = ~(hi - lo <= 1e-15 + 4e-16 * np.abs(middle))
+        if not going.all():
+            stopped = ~going
+            low[index[stopped]], high[index[stopped]] = lo[stopped], hi[stopped]
+            index, lo, hi, middle = index[going], lo[going], hi[going], middle[going]
+            packed = tuple(a[going] for a in packed)
+            if not index.size:
+                break
+        above = F(middle, *packed) > 0.0
+        lo, hi = np.where(above, middle, lo), np.where(above, hi, middle)
+    low[index], high[index] = lo, hi
     return 0.5 * (low + high)
 
 
