@@ -99,6 +99,7 @@ class Compiled:
             out = ca.vertcat(*info.outputs.values()) if info.outputs else ca.SX(0, 1)
             self.outputs[name] = ca.Function(f"outputs_{info.number}", [z], [ca.cse(out)])
         self._resets: dict[int, ca.Function] = {}
+        self._output: dict[tuple[str, str], ca.Function] = {}
         self._native = None  # hybrid.native.NativeView, made by native()
 
     def native(self):
@@ -109,6 +110,16 @@ class Compiled:
 
             self._native = native_view(self)
         return self._native
+
+    def output(self, mode: str, name: str) -> ca.Function:
+        """One output of a mode alone (``traj.output`` evaluates it at every sample; the mode's
+        outputs together cost the work of all of them at each; built on first use)."""
+        key = (mode, name)
+        if key not in self._output:
+            info = self.analysis.modes[mode]
+            self._output[key] = ca.Function(f"output_{info.number}_{list(info.outputs).index(name)}",
+                                            [self.analysis.z], [ca.cse(info.outputs[name])])
+        return self._output[key]
 
     def reset(self, number: int) -> ca.Function:
         """The reset of transition ``number`` (built on its first jump: a family of 10,000

@@ -279,14 +279,13 @@ class Run(Flows, CompiledFlow, RecordedEvents):
             for mode_name, info in analysis.modes.items():
                 if name not in info.outputs:
                     continue
-                position = list(info.outputs).index(name)
-                ev = Evaluator(comp.outputs[mode_name], z)
+                ev = Evaluator(comp.output(mode_name, name), z)
                 for k in np.nonzero(traj.mode == mode_name)[0]:
                     z[0] = traj.t[k]
                     z[1:1 + nc + nd] = traj.x[k]
                     if schedule is not None:
                         schedule.load(sign * traj.t[k], z[inputs_at:inputs_at + 3 * len(schedule.names)])
-                    values[k] = ev()[position]
+                    values[k] = ev()[0]
             if not any(name in info.outputs for info in analysis.modes.values()):
                 raise KeyError(f"no mode of '{automaton.name}' has an output '{name}'")
             return values

@@ -402,6 +402,37 @@ def test_progress_bar_reaches_the_end(capsys):
     assert "thermostat" in capsys.readouterr().err
 
 
+def test_an_output_alone_gives_the_floats_of_its_modes_outputs_together():
+    """traj.output evaluates the one output asked for (hybrid.compile.Compiled.output), not all
+    of the mode's: the same floats as the mode's outputs function, on a family of outputs that
+    share subexpressions, at the run's samples (its parameters loaded)."""
+    from hybrid.analysis import parameter_vector
+    from hybrid.compile import Evaluator, compiled
+
+    model = Automaton(
+        name="outputs_alone", states=["x"], params={"px": [2.0, 5.0, 9.0], "k": 0.7},
+        modes=[Mode("m", {"x": "cos(k*t) + 0.3"}, outputs={
+            "dist": {"foreach": {"i": "px"}, "value": "abs(sin(x) * k - px[i]) / (1 + x**2)"},
+            "gap": "min(dist, 100)", "near": "argmin(dist)", "mix": "exp(-k*x) * sin(x) * k + x**3"})],
+        transitions=[], initial={"mode": "m", "state": {"x": 0.1}})
+    traj = hybrid.simulate(model, 20.0, rtol=1e-10)
+    comp = compiled(model)
+    analysis = comp.analysis
+    z = np.zeros(analysis.z.shape[0])
+    z[1 + 1:analysis.parameters_end] = parameter_vector(model, analysis, {})
+    together = Evaluator(comp.outputs["m"], z)
+    assert list(analysis.modes["m"].outputs) == ["gap", "near", "mix"]
+    for name in ("gap", "near", "mix"):
+        values = traj.output(name)
+        assert len(values) == len(traj.t) > 20
+        position = list(analysis.modes["m"].outputs).index(name)
+        expected = []
+        for k in range(len(traj.t)):
+            z[0], z[1] = traj.t[k], traj.x[k, 0]
+            expected.append(together()[position])
+        assert np.array_equal(values, expected)
+
+
 def test_output_families_index_and_reduce(tmp_path):
     # The nearest of several points, through an output family and argmin.
     model = Automaton(
