@@ -435,3 +435,29 @@ def test_an_observer_does_not_change_the_observed_run():
     assert [jp.target for jp in jumps] == ["fly|falling", "fly|rising", "fly|falling", "fly|falling", "fly|rising",
                                            "fly|falling"]
     assert [jp.t for jp in jumps][:3] == pytest.approx([t1, t1, t1 + 0.8 * t1], abs=1e-9)
+
+
+def test_a_transitions_twin_is_looked_up_per_product_mode(monkeypatch):
+    """The run holds back the transition just taken in the mode a jump lands in (its twin
+    there, hybrid.run.Run.twin).  The clock's tick in thermostat || clock || clock is a
+    different transition in each product mode: a lookup remembered per transition alone (the
+    cache's key without the mode, a mutant that survived the suite) returns the twin of the mode
+    asked first.  Every (transition, mode) pair, asked in one run in turn, is checked against a
+    fresh lookup."""
+    from hybrid.run import Run
+
+    product = hybrid.compose(thermostat.build(), clock(), clock(0.7, "tock", "other", "d"))
+    monkeypatch.setattr(Run, "run", lambda self: self)
+    runner, fresh = hybrid.simulate(product, 1.0), hybrid.simulate(product, 1.0)
+    modes = [m.name for m in product.modes]
+    assert len(modes) == 2
+    found = {}
+    for tr in runner.analysis.transitions:
+        for mode in modes:
+            fresh._twin_of.clear()
+            expected = fresh.twin(tr, mode)
+            assert runner.twin(tr, mode) == expected
+            found[tr.number, mode] = expected
+    # some transition has a twin in both modes, and they are different transitions
+    assert any(found[n, modes[0]] is not None and found[n, modes[1]] is not None
+               and found[n, modes[0]] != found[n, modes[1]] for n, _ in found)
