@@ -8,7 +8,9 @@ compiled stepper"; issue 16's targets).
   benchmarks/core.py with LSODA and with RK45 (the compiled stepper's method), and the compiled
   path; per repeat each runs once, alternated; the speed-up is the median of the per-repeat
   ratios hand / compiled; the errors are the largest event-time errors against the closed forms
-  (equal accuracy: RK45 by hand and compiled take the same steps).
+  (equal accuracy: RK45 by hand and compiled take the same steps).  Hand LSODA is less accurate
+  at these tolerances, so it is also timed at equal accuracy ("LSODA_equal"): at the loosest
+  rtol of LADDER (atol scaled with it) whose error is at most the compiled path's.
 * navigation, 10 obstacles, 200 s (five scenes, seeds 1-5): the scipy path as shipped (LSODA on
   CasADi's virtual machine), LSODA on compiled functions (``backend="c"``) and the compiled path;
   the speed-up is the median over repeats of (sum over scenes, scipy path) / (sum, compiled);
@@ -47,6 +49,19 @@ def error(times, exact) -> float:
     return float(np.max(np.abs(np.asarray(times[:n]) - np.asarray(exact[:n]))))
 
 
+#: The tolerances tried for hand LSODA at equal accuracy (atol scaled with rtol, as RTOL and ATOL).
+LADDER = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13)
+
+
+def equal_accuracy(hand, exact, target: float) -> float | None:
+    """The loosest rtol of LADDER at which ``hand(rtol, atol)`` is as accurate as ``target`` (the
+    compiled path's error), or None."""
+    for rtol in LADDER:
+        if error(hand(rtol, ATOL * rtol / RTOL), exact) <= target:
+            return rtol
+    return None
+
+
 def small_models(repeats: int) -> list[dict]:
     ball = bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0))
     g, e, x0 = ball.params["g"], ball.params["e"], ball.initial["state"]["x"]
@@ -55,17 +70,22 @@ def small_models(repeats: int) -> list[dict]:
         "ball (40 bounces)": (
             lambda: [jp.t for jp in hybrid.simulate(ball, 100.0, backend="compiled", rtol=RTOL, atol=ATOL,
                                                     max_jumps=40).jumps],
-            {m: (lambda m=m: hand_ball(e, g, x0, 40, m, RTOL, ATOL)) for m in ("LSODA", "RK45")},
+            lambda m, rtol, atol: hand_ball(e, g, x0, 40, m, rtol, atol),
             bouncing_ball.impact_times(ball, 40)),
         "thermostat (1000 s)": (
             lambda: [jp.t for jp in hybrid.simulate(therm, 1000.0, backend="compiled", rtol=RTOL, atol=ATOL).jumps],
-            {m: (lambda m=m: hand_thermostat(therm.params, therm.initial["state"]["x"], 1000.0, m, RTOL, ATOL))
-             for m in ("LSODA", "RK45")},
+            lambda m, rtol, atol: hand_thermostat(therm.params, therm.initial["state"]["x"], 1000.0, m, rtol, atol),
             thermostat.switch_times(therm, 247)),
     }
     rows = []
-    for name, (compiled_run, hands, exact) in cases.items():
-        compiled_run()
+    for name, (compiled_run, hand_loop, exact) in cases.items():
+        target = error(compiled_run(), exact)
+        # hand LSODA at the tolerances of the compiled path is less accurate: it is also timed at the
+        # loosest tolerance of LADDER that is as accurate (a work-precision comparison)
+        equal = equal_accuracy(lambda rtol, atol: hand_loop("LSODA", rtol, atol), exact, target)
+        hands = {m: (lambda m=m, loop=hand_loop: loop(m, RTOL, ATOL)) for m in ("LSODA", "RK45")}
+        if equal is not None:
+            hands["LSODA_equal"] = lambda loop=hand_loop, rtol=equal: loop("LSODA", rtol, ATOL * rtol / RTOL)
         seconds = {"compiled": [], **{m: [] for m in hands}}
         ratios = {m: [] for m in hands}
         results = {}
@@ -76,7 +96,7 @@ def small_models(repeats: int) -> list[dict]:
                 t_hand, results[m] = cpu(hand)
                 seconds[m].append(t_hand)
                 ratios[m].append(t_hand / t_compiled)
-        row = {"problem": name, "events": len(results["compiled"]),
+        row = {"problem": name, "events": len(results["compiled"]), "hand_LSODA_equal_rtol": equal,
                "compiled_seconds": statistics.median(seconds["compiled"]),
                "compiled_error": error(results["compiled"], exact)}
         for m in hands:

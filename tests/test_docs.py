@@ -271,26 +271,37 @@ def test_the_compiled_stepper_figures_are_the_benchmark_results():
     data = json.loads((ROOT / "results" / "compiled.json").read_text())
     text = (ROOT / "docs" / "performance.md").read_text().split("## The compiled stepper", 1)[1].split("\n## ", 1)[0]
     for r in data["rows"]:
-        assert (f"| {r['problem']} | {1e3 * r['compiled_seconds']:.1f} | {1e3 * r['hand_LSODA_seconds']:.1f} | "
-                f"**{r['speedup_vs_hand_LSODA']:.2f}** | {1e3 * r['hand_RK45_seconds']:.1f} | "
-                f"**{r['speedup_vs_hand_RK45']:.2f}** | {r['compiled_error']:.1e} | {r['hand_LSODA_error']:.1e} | "
-                f"{r['hand_RK45_error']:.1e} |") in text
-        # equal accuracy: the compiled stepper is as accurate as the hand loop of its method
+        assert (f"| {r['problem']} | {1e3 * r['compiled_seconds']:.1f} | {1e3 * r['hand_RK45_seconds']:.1f} | "
+                f"**{r['speedup_vs_hand_RK45']:.2f}** | {r['hand_LSODA_equal_rtol']:.0e} | "
+                f"{1e3 * r['hand_LSODA_equal_seconds']:.1f} | **{r['speedup_vs_hand_LSODA_equal']:.2f}** | "
+                f"{1e3 * r['hand_LSODA_seconds']:.1f} | {r['speedup_vs_hand_LSODA']:.2f} | {r['compiled_error']:.1e} | "
+                f"{r['hand_RK45_error']:.1e} | {r['hand_LSODA_equal_error']:.1e} | {r['hand_LSODA_error']:.1e} |") in text
+        # equal accuracy: the compiled stepper is as accurate as the hand loop of its method, and
+        # hand LSODA is timed where it is first as accurate as the compiled stepper
         assert r["compiled_error"] <= 1.01 * r["hand_RK45_error"] + 1e-13
+        assert r["hand_LSODA_equal_error"] <= r["compiled_error"] < r["hand_LSODA_error"]
+        assert r["hand_LSODA_equal_rtol"] < data["rtol"]
     nav = data["navigation"]
     assert (f"| {nav['scipy_path_seconds']:.3f} | {nav['compiled_functions_seconds']:.3f} | "
             f"{nav['compiled_seconds']:.3f} | **{nav['speedup_vs_scipy_path']:.2f}** | "
             f"{nav['speedup_vs_compiled_functions']:.2f} | {nav['jump_time_difference_vs_rk45']:.1e} s |") in text
     assert nav["jumps"] == nav["scipy_jumps"] and nav["same_jumps_as_rk45"]
-    met = {"navigation": nav["speedup_vs_scipy_path"] >= 3.0,
-           "small": all(r["speedup_vs_hand_LSODA"] >= 5.0 for r in data["rows"])}
     ball, thermostat = (next(r for r in data["rows"] if r["problem"].startswith(name)) for name in ("ball", "thermostat"))
+    # 5x at equal accuracy: against both hand loops of equal accuracy
+    met = {name: min(r["speedup_vs_hand_RK45"], r["speedup_vs_hand_LSODA_equal"]) >= 5.0
+           for name, r in (("ball", ball), ("thermostat", thermostat))}
     prose = " ".join(text.split())
-    assert (f"the thermostat is {thermostat['speedup_vs_hand_RK45']:.1f}× the hand loop of equal accuracy" in prose
-            and f"and {thermostat['speedup_vs_hand_LSODA']:.1f}× hand-written LSODA" in prose
-            and f"the ball {ball['speedup_vs_hand_RK45']:.1f}× and {ball['speedup_vs_hand_LSODA']:.1f}×" in prose)
-    assert ("3× the scipy path on navigation is met" in text) == met["navigation"]
-    assert ("5× a hand-written `solve_ivp` loop\non the ball and the thermostat is **not**" in text) == (not met["small"])
+    assert (f"the thermostat is {thermostat['speedup_vs_hand_RK45']:.1f}× the hand loop of equal accuracy with RK45" in prose
+            and f"{thermostat['speedup_vs_hand_LSODA_equal']:.1f}× hand LSODA at equal accuracy "
+                f"({thermostat['speedup_vs_hand_LSODA']:.1f}× hand LSODA at the same, looser, tolerances)" in prose
+            and f"the ball {ball['speedup_vs_hand_RK45']:.1f}× and {ball['speedup_vs_hand_LSODA_equal']:.1f}× "
+                f"({ball['speedup_vs_hand_LSODA']:.1f}×)" in prose)
+    assert ("3× the scipy path on navigation is met" in prose) == (nav["speedup_vs_scipy_path"] >= 3.0)
+    claim = {(True, True): "is met on the ball and the thermostat",
+             (False, True): "is met on the thermostat and **not** on the ball",
+             (True, False): "is met on the ball and **not** on the thermostat",
+             (False, False): "is **not** met on the ball or the thermostat"}[met["ball"], met["thermostat"]]
+    assert f"5× a hand-written `solve_ivp` loop at equal accuracy {claim}" in prose
 
 
 def test_the_campaign_throughput_figures_are_the_benchmark_results():
