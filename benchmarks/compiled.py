@@ -10,7 +10,8 @@ compiled stepper"; issue 16's targets).
   ratios hand / compiled; the errors are the largest event-time errors against the closed forms
   (equal accuracy: RK45 by hand and compiled take the same steps).  Hand LSODA is less accurate
   at these tolerances, so it is also timed at equal accuracy ("LSODA_equal"): at the loosest
-  rtol of LADDER (atol scaled with it) whose error is at most the compiled path's.
+  rtol of LADDER (1, 1/2, 1/5 of each decade from 1e-9 to 1e-14; atol scaled with it) whose error
+  is at most the compiled path's, so at least as accurate.
 * navigation, 10 obstacles, 200 s (five scenes, seeds 1-5): the scipy path as shipped (LSODA on
   CasADi's virtual machine), LSODA on compiled functions (``backend="c"``) and the compiled path;
   the speed-up is the median over repeats of (sum over scenes, scipy path) / (sum, compiled);
@@ -49,8 +50,10 @@ def error(times, exact) -> float:
     return float(np.max(np.abs(np.asarray(times[:n]) - np.asarray(exact[:n]))))
 
 
-#: The tolerances tried for hand LSODA at equal accuracy (atol scaled with rtol, as RTOL and ATOL).
-LADDER = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13)
+#: The tolerances tried for hand LSODA at equal accuracy (atol scaled with rtol, as RTOL and ATOL):
+#: 1, 1/2 and 1/5 of each decade, so the one taken is at most 2.5 times tighter than needed (a
+#: ladder of whole decades timed LSODA up to 10 times more accurate than the compiled path).
+LADDER = (1e-9, 5e-10, 2e-10, 1e-10, 5e-11, 2e-11, 1e-11, 5e-12, 2e-12, 1e-12, 5e-13, 2e-13, 1e-13, 5e-14, 2e-14, 1e-14)
 
 
 def equal_accuracy(hand, exact, target: float) -> float | None:
@@ -84,8 +87,9 @@ def small_models(repeats: int) -> list[dict]:
         # loosest tolerance of LADDER that is as accurate (a work-precision comparison)
         equal = equal_accuracy(lambda rtol, atol: hand_loop("LSODA", rtol, atol), exact, target)
         hands = {m: (lambda m=m, loop=hand_loop: loop(m, RTOL, ATOL)) for m in ("LSODA", "RK45")}
-        if equal is not None:
-            hands["LSODA_equal"] = lambda loop=hand_loop, rtol=equal: loop("LSODA", rtol, ATOL * rtol / RTOL)
+        if equal is None:
+            raise SystemExit(f"{name}: hand LSODA is not as accurate as the compiled path at any rtol of LADDER")
+        hands["LSODA_equal"] = lambda loop=hand_loop, rtol=equal: loop("LSODA", rtol, ATOL * rtol / RTOL)
         seconds = {"compiled": [], **{m: [] for m in hands}}
         ratios = {m: [] for m in hands}
         results = {}

@@ -8,7 +8,8 @@ normalised time), which costs several times the polynomial itself.  Here the
 same polynomials are evaluated for one scalar with the interpolant's own
 coefficients; any other interpolant falls back to calling it.  The Runge-Kutta and
 Radau ones take scipy's own operations (the powers as its cumulative product, its
-``np.dot``), so a scalar gives scipy's floats bit for bit.  The formulas
+``np.dot``), so one time or many give scipy's floats bit for bit; :func:`steps_at`, which
+evaluates many steps at once (``einsum``), agrees to rounding.  The formulas
 are scipy's (``scipy/integrate/_ivp/rk.py`` (RK23, RK45, DOP853), ``radau.py``,
 ``lsoda.py``; BDF's goes through scipy);
 ``tests/test_interpolant.py`` checks them against scipy for every method, so
@@ -90,9 +91,9 @@ def _polynomial(dense) -> tuple[float, float, np.ndarray, np.ndarray, float]:
 
 def points_interpolant(dense) -> Callable[[np.ndarray], np.ndarray]:
     """``y(ts)`` (states by rows, times by columns, as ``dense(ts)``) for an array of times: the
-    in-step scan's points.  The Runge-Kutta and Radau interpolants get the powers of the
-    normalised times by one broadcast power instead of scipy's ``np.tile`` and ``np.cumprod``
-    (the same polynomial; tests/test_interpolant.py); the others are called.
+    in-step scan's points.  The Runge-Kutta and Radau interpolants build the powers of the
+    normalised times row by row, the products scipy's ``np.cumprod`` makes, without its
+    ``np.tile`` (the same floats; tests/test_interpolant.py); the others are called.
 
     >>> import numpy as np
     >>> from scipy.integrate import RK45

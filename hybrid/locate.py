@@ -45,8 +45,9 @@ def resolution(t_a: float, t_b: float, step: float) -> float:
 
 
 def sign(value: float) -> float:
-    """``np.sign`` of a float, without numpy's scalar overhead."""
-    return 1.0 if value > 0.0 else -1.0 if value < 0.0 else value  # 0.0, -0.0 or NaN as np.sign
+    """``np.sign`` of a float, without numpy's scalar overhead (a zero or NaN is returned as it is:
+    -0.0 where np.sign gives 0.0, equal under ``==``, which is all the sign is used with)."""
+    return 1.0 if value > 0.0 else -1.0 if value < 0.0 else value
 
 
 def beyond(value: float, side: float) -> bool:

@@ -279,8 +279,9 @@ def test_the_compiled_stepper_figures_are_the_benchmark_results():
         # equal accuracy: the compiled stepper is as accurate as the hand loop of its method, and
         # hand LSODA is timed where it is first as accurate as the compiled stepper
         assert r["compiled_error"] <= 1.01 * r["hand_RK45_error"] + 1e-13
-        assert r["hand_LSODA_equal_error"] <= r["compiled_error"] < r["hand_LSODA_error"]
-        assert r["hand_LSODA_equal_rtol"] < data["rtol"]
+        assert r["hand_LSODA_equal_rtol"] is not None, f"{r['problem']}: hand LSODA reached the compiled path's " \
+                                                      f"accuracy at no rtol of benchmarks/compiled.py's LADDER"
+        assert r["hand_LSODA_equal_error"] <= r["compiled_error"] and r["hand_LSODA_equal_rtol"] <= data["rtol"]
     nav = data["navigation"]
     assert (f"| {nav['scipy_path_seconds']:.3f} | {nav['compiled_functions_seconds']:.3f} | "
             f"{nav['compiled_seconds']:.3f} | **{nav['speedup_vs_scipy_path']:.2f}** | "

@@ -14,9 +14,12 @@ def oscillator(t, y):
     return np.array([y[1], -4.0 * y[0] + 0.3 * np.sin(t), 0.5 * y[0] * y[1]])
 
 
+@pytest.mark.parametrize("start", [[1.0, 0.0, 0.2], [1e-3, 1e-6, 1e-4]], ids=["unit", "near zero"])
 @pytest.mark.parametrize("method", METHODS)
-def test_matches_scipy_on_every_step(method):
-    solver = getattr(integrate, method)(oscillator, 0.0, np.array([1.0, 0.0, 0.2]), 6.0, rtol=1e-8, atol=1e-10)
+def test_matches_scipy_on_every_step(method, start):
+    """On states of two scales.  (The exact comparison catches powers taken as ``x ** k`` instead
+    of scipy's cumulative product on RK45; on RK23 and Radau no step tried shows the difference.)"""
+    solver = getattr(integrate, method)(oscillator, 0.0, np.array(start), 6.0, rtol=1e-8, atol=1e-10)
     checked, steps = 0, []
     while solver.status == "running":
         solver.step()

@@ -349,3 +349,48 @@ def test_tangent_guard_without_interior_samples():
         assert len(traj.jumps) == 1, method
         jump = traj.jumps[0]
         assert abs(jump.t - 1.0) < 1e-14 and abs(jump.pre["x"] - 1.0) < 1e-14, (method, jump)
+
+
+VALUES = [0.0, -0.0, 1.5, -2.0, 5e-324, -5e-324, np.inf, -np.inf, np.nan, 1e308]
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+@pytest.mark.parametrize("value", VALUES)
+def test_locates_sign_tests_are_numpys(value, side):
+    """hybrid.locate.sign and .beyond (the event path's scalar tests without numpy) give what
+    ``np.sign`` and ``value == 0 or np.sign(value) == side`` give, at zeros of both signs,
+    subnormals, infinities and NaN."""
+    from hybrid.locate import beyond, sign
+
+    expected = np.sign(value)
+    assert (sign(value) == expected) or (np.isnan(expected) and np.isnan(sign(value)))
+    assert beyond(value, side) == bool(value == 0.0 or np.sign(value) == side)
+    assert beyond(np.float64(value), side) == beyond(value, side)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+@pytest.mark.parametrize("shape", [(0,), (1,), (3,), (24,), (25,), (4, 6), (7, 5)])
+def test_finite_and_any_true_are_numpys_on_small_and_large_arrays(shape):
+    """hybrid.runtime.finite (an elementwise loop up to 24 entries, a sum beyond) and any_true
+    give ``np.isfinite(a).all()`` and ``a.any()``, with a NaN, an infinity or an overflowing
+    sum of finite values at any position."""
+    from hybrid.runtime import any_true, finite
+
+    base = np.arange(1.0, 1.0 + int(np.prod(shape))).reshape(shape)
+    assert finite(base)
+    cases = [base]
+    for position in range(base.size):
+        for bad in (np.nan, np.inf, -np.inf, 1e308):
+            case = base.copy().reshape(-1)
+            case[position] = bad
+            if bad == 1e308:
+                case[:] = 1e308  # every term finite, the sum not
+            cases.append(case.reshape(shape))
+    for case in cases:
+        assert finite(case) == bool(np.isfinite(case).all())
+    if len(shape) == 1:
+        for k in range(-1, shape[0]):
+            flags = np.zeros(shape, dtype=bool)
+            if k >= 0:
+                flags[k] = True
+            assert any_true(flags) == bool(flags.any())

@@ -413,9 +413,14 @@ def test_an_output_alone_gives_the_floats_of_its_modes_outputs_together():
         name="outputs_alone", states=["x"], params={"px": [2.0, 5.0, 9.0], "k": 0.7},
         modes=[Mode("m", {"x": "cos(k*t) + 0.3"}, outputs={
             "dist": {"foreach": {"i": "px"}, "value": "abs(sin(x) * k - px[i]) / (1 + x**2)"},
-            "gap": "min(dist, 100)", "near": "argmin(dist)", "mix": "exp(-k*x) * sin(x) * k + x**3"})],
-        transitions=[], initial={"mode": "m", "state": {"x": 0.1}})
+            "gap": "min(dist, 100)", "near": "argmin(dist)", "mix": "exp(-k*x) * sin(x) * k + x**3"}),
+            Mode("n", {"x": "-1"}, outputs={"gap": "x"})],
+        transitions=[Transition("m", "n", "x >= 2.5")], initial={"mode": "m", "state": {"x": 0.1}})
     traj = hybrid.simulate(model, 20.0, rtol=1e-10)
+    in_m = traj.mode == "m"
+    assert 20 < in_m.sum() < len(traj.t)  # both modes visited
+    # an output a mode lacks is NaN there; one it has is its own
+    assert np.isnan(traj.output("mix")[~in_m]).all() and np.array_equal(traj.output("gap")[~in_m], traj.state("x")[~in_m])
     comp = compiled(model)
     analysis = comp.analysis
     z = np.zeros(analysis.z.shape[0])
@@ -423,11 +428,10 @@ def test_an_output_alone_gives_the_floats_of_its_modes_outputs_together():
     together = Evaluator(comp.outputs["m"], z)
     assert list(analysis.modes["m"].outputs) == ["gap", "near", "mix"]
     for name in ("gap", "near", "mix"):
-        values = traj.output(name)
-        assert len(values) == len(traj.t) > 20
+        values = traj.output(name)[in_m]
         position = list(analysis.modes["m"].outputs).index(name)
         expected = []
-        for k in range(len(traj.t)):
+        for k in np.flatnonzero(in_m):
             z[0], z[1] = traj.t[k], traj.x[k, 0]
             expected.append(together()[position])
         assert np.array_equal(values, expected)
