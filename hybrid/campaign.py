@@ -246,7 +246,7 @@ def _check_counts(n_runs: Any, workers: Any) -> None:
 def run_campaign(task: Callable[[int], Any], n_runs: int, *, parameters: Mapping[str, Any],
                  out: str | Path | None = None, workers: int | None = None, scheduler: Any = None,
                  progress: bool = True, force: bool = False, desc: str = "runs",
-                 report: Callable[[str], None] | None = None) -> list[Any]:
+                 report: Callable[[str], None] | None = None, name: str = "campaign") -> list[Any]:
     """``[task(0), ..., task(n_runs - 1)]``, computed on ``workers`` processes (default: all
     cores), or on a Dask scheduler (an address or a ``Client``).  ``task`` must be picklable
     (a module-level function or a ``functools.partial`` of one) and return JSON data.
@@ -256,13 +256,25 @@ def run_campaign(task: Callable[[int], Any], n_runs: int, *, parameters: Mapping
     ``report`` receives one line per invalid run file found (default: printed to stderr).
     Raises :class:`CampaignError` (a ``ModelError``) on bad counts, an unusable folder,
     another campaign holding the folder, a failed write, a failed run, or Ctrl-C, each time
-    with every finished run kept on disk."""
+    with every finished run kept on disk.  ``name`` begins every message (``hybrid.sweep``
+    runs its grid as a campaign named "sweep")."""
+    report = report or (lambda line: print(f"{name}: {line}", file=sys.stderr))
+    try:
+        return _run(task, n_runs, parameters, out, workers, scheduler, progress, force, desc, report)
+    except CampaignError as exc:
+        # the messages below say "campaign: ..." (a failed run's comes from a worker process)
+        text = str(exc)
+        if name != "campaign" and text.startswith("campaign: "):
+            raise type(exc)(f"{name}: {text[len('campaign: '):]}") from None
+        raise
+
+
+def _run(task, n_runs, parameters, out, workers, scheduler, progress, force, desc, report) -> list[Any]:
     _check_counts(n_runs, workers)
     from . import __version__
 
     manifest = {"parameters": dict(parameters), "runs_format": MANIFEST_FORMAT, "version": __version__}
     canonical(manifest)  # parameters must be JSON data; a TypeError here names the culprit
-    report = report or (lambda line: print(f"campaign: {line}", file=sys.stderr))
     client, own = _connect(scheduler)  # before any file is touched: a bad address fails first
     try:
         return _in_folder(task, n_runs, manifest, out, workers, client, progress, force, desc, report)

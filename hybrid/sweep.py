@@ -116,7 +116,7 @@ def sweep(automaton: Automaton, grid: Mapping[str, Sequence[float]], t_span: flo
     parameters = {"task": "hybrid.sweep", "model": fingerprint(automaton), "grid": {k: list(v) for k, v in grid.items()},
                   "t_span": t_span, "options": {k: repr(v) for k, v in sorted(options.items())}}
     return run_campaign(task, len(points), parameters=parameters, out=out, workers=workers, progress=progress,
-                        force=force, desc=f"sweep {automaton.name}")
+                        force=force, desc=f"sweep {automaton.name}", name="sweep")
 
 
 def table_columns(automaton: Automaton, grid: Mapping[str, Sequence[float]]) -> list[str]:

@@ -186,6 +186,8 @@ def test_sweep_runs_the_grid_into_one_table_and_resumes(tmp_path):
     assert again.stdout == run.stdout
     other = cli("sweep", "bouncing_ball", "--param", "e=0.5:0.8:3", "--t-final", "10", "--out", out, check=False)
     assert other.returncode == 2 and "grid" in other.stderr
+    # the sweep's own name on its errors, not the campaign's it runs on
+    assert "sweep: " in other.stderr and "campaign:" not in other.stderr
 
 
 def test_sweep_grids_are_cartesian_and_bad_names_are_named(tmp_path):
@@ -411,6 +413,11 @@ def test_new_user_findings_at_the_command_line(tmp_path):
         assert len(bad.stderr.strip().splitlines()) == 1 and "termination" not in bad.stdout
     bad = cli("sweep", "thermostat", "--param", "a=1,2", "--out", tmp_path / "missing" / "x", check=False)
     assert bad.returncode == 2 and "does not exist" in bad.stderr and not (tmp_path / "missing").exists()
+    from hybrid.campaign import CampaignError
+    from hybrid.sweep import sweep
+
+    with pytest.raises(CampaignError, match=r"^sweep: run 0 failed: ModelError: simulate: unknown method 'nope'"):
+        sweep(thermostat.build(), {"a": [0.1]}, 1.0, workers=1, progress=False, method="nope")
     two_clocks = hybrid.Automaton("clocks", ["c", "d"], {}, [hybrid.Mode("m", {"c": "1", "d": "1"})],
                                   [hybrid.Transition("m", "m", "c >= 1", reset={"c": "0"}),
                                    hybrid.Transition("m", "m", "d >= 1", reset={"d": "0"})],
