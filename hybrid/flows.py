@@ -11,7 +11,7 @@ import time as clock
 import numpy as np
 
 from .compile import Evaluator
-from .errors import ModelError
+from .errors import ModelError, SimulationError
 from .runtime import EPS, ModeRuntime, finite
 from .trajectory import Segment
 
@@ -100,7 +100,7 @@ class Flows:
     def start_flow(self, rt: ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None) -> tuple:
         """What every flow does first: the flow's rate at its start (a non-finite one is an
         error), its segment, and a flow a few ulps long done at once.  Returns (segment, y0,
-        discrete, early), early being the flow's outcome when it is already over."""
+        rate, discrete, early), early being the flow's outcome when it is already over."""
         nc = self.nc
         self.load(t, x)
         discrete = x[nc:].copy()
@@ -125,19 +125,17 @@ class Flows:
             x_end = np.concatenate([y_end, discrete])
             segment.t_end = self.horizon
             self.rec.add(self.horizon, j, self.mode, x_end)
-            return segment, y0, discrete, (self.horizon, x_end, disarmed, "t_final", None)
-        self.start_rate = d0
-        return segment, y0, discrete, None
+            return segment, y0, d0, discrete, (self.horizon, x_end, disarmed, "t_final", None)
+        return segment, y0, d0, discrete, None
 
     def flow(self, rt: ModeRuntime, t: float, x: np.ndarray, j: int, disarmed: int | None, start: np.ndarray):
         """Integrate from (t, x) until a guard becomes enabled, the invariant
         would be left, a terminal event occurs, or t_final; ``start`` holds the
         relation state at (t, x).  Returns (t, x, disarmed, stop, enabled)."""
         nc, nd, z = self.nc, self.nd, self.z
-        segment, y0, discrete, early = self.start_flow(rt, t, x, j, disarmed)
+        segment, y0, _, discrete, early = self.start_flow(rt, t, x, j, disarmed)
         if early is not None:
             return early
-        flow_eval = rt.flow
         rhs = rt.driver[0]
         rhs_used = rhs if nc else (lambda time, y: np.zeros(1))  # noqa: E731
         options = self.solver_options(rt, t)
@@ -170,12 +168,7 @@ class Flows:
                                 f"{self.method.__name__} while trying a step from this state; is the flow "
                                 f"defined just past it?)", solver.t, state) from None
             if solver.status == "failed":
-                y_bad = solver.y
-                self.load(solver.t, np.concatenate([y_bad[:nc], discrete]))
-                values = flow_eval()
-                what = (f"the flow of mode '{self.mode}' is not finite" if not np.all(np.isfinite(values))
-                        else f"the ODE solver failed in mode '{self.mode}': {message}")
-                raise self.fail(what, solver.t, np.concatenate([y_bad[:nc], discrete]))
+                raise self.step_failed(rt, solver.t, np.concatenate([solver.y[:nc], discrete]), message)
             counts["steps"] += 1
             t_new = solver.t
             y_new = solver.y if nc else solver.y[:0]
@@ -218,7 +211,7 @@ class Flows:
                 y_prev = sample[:nc]  # the recorded copy: nothing writes to it
             t_prev = t_new
             if self.progress is not None:
-                self.progress.update(self.sign * (self.real(t_new) - self.real(self.t0)) - self.progress.n)
+                self.show_progress(t_new)
             if solver.status == "finished" or t_new >= self.horizon:
                 x_end = np.concatenate([y_new, discrete])
                 return t_new, x_end, disarmed, "t_final", None
@@ -278,6 +271,18 @@ class Flows:
         elif not finite(y_new):
             raise self.fail(f"the flow of mode '{self.mode}' is not finite", t_new, np.concatenate([y_new, discrete]))
         return None, disarmed, dense
+
+    def step_failed(self, rt: ModeRuntime, t: float, state: np.ndarray, message: str) -> SimulationError:
+        """The error of a step the stepper could not take from (t, state): the flow not finite
+        there, or the stepper's own ``message``."""
+        self.load(t, state)
+        what = (f"the flow of mode '{self.mode}' is not finite" if not finite(rt.flow())
+                else f"the ODE solver failed in mode '{self.mode}': {message}")
+        return self.fail(what, t, state)
+
+    def show_progress(self, t: float) -> None:
+        """The progress bar at time t of the run (the time run through, forward or backward)."""
+        self.progress.update((t - self.t0) - self.progress.n)
 
     def crawl_length(self) -> float:
         """A step shorter than this is crawling (CRAWL_FRACTION)."""

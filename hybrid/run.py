@@ -315,6 +315,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         self.policy.arm(self.mode, t, self.z, self.rec.named(x))
         start = None
         entered = True  # a flow after a jump (or the start) takes the events' signs afresh
+        flow = self.flow_compiled if self.backend == "compiled" else self.flow
         while True:
             if self.schedule is not None and self.horizon <= t < self.tf:
                 self.advance_inputs(t)
@@ -389,7 +390,6 @@ class Run(Flows, CompiledFlow, RecordedEvents):
                 return self.trajectory("event", f"terminal event '{self.rec.events[-1].name}' at "
                                        f"t = {self.real(t):.10g}")
             entered = False
-            flow = self.flow_compiled if self.backend == "compiled" else self.flow
             t, x, disarmed, stop, pending = flow(rt, t, x, j, disarmed, start)
             if stop == "t_final" and t < self.tf:
                 continue  # the end of an input's piece (advance_inputs at the loop's top)

@@ -193,7 +193,7 @@ class CompiledFlow:
     def flow_compiled(self, rt, t: float, x: np.ndarray, j: int, disarmed: int | None, start: np.ndarray):
         """hybrid.flows.Flows.flow on the compiled stepper: the same arguments and outcome."""
         nc, nd, z = self.nc, self.nd, self.z
-        segment, y0, discrete, early = self.start_flow(rt, t, x, j, disarmed)
+        segment, y0, rate, discrete, early = self.start_flow(rt, t, x, j, disarmed)
         if early is not None:
             return early
         stepper = rt.stepper
@@ -206,7 +206,7 @@ class CompiledFlow:
         ctx = stepper.ctx
         ctx.t, ctx.t_bound = t, self.horizon
         stepper.y[:] = y0
-        stepper.f[:] = self.start_rate
+        stepper.f[:] = rate
         ctx.crawling, ctx.nfev, ctx.steps = 0, 1, 0
         counts = self.counts
         base = counts["steps"]
@@ -275,7 +275,7 @@ class CompiledFlow:
                     continue
                 code = FINISHED
             if self.progress is not None:
-                self.progress.update(self.sign * (self.real(ctx.t) - self.real(self.t0)) - self.progress.n)
+                self.show_progress(ctx.t)
             if code == FINISHED:
                 return ctx.t, np.concatenate([stepper.y[:nc], discrete]), disarmed, "t_final", None
             state = np.concatenate([stepper.y[:nc], discrete])
@@ -283,13 +283,8 @@ class CompiledFlow:
                 if self.time_limit is not None:
                     self.watch(ctx.t_old, ctx.t, stepper.y[:nc], discrete, None)
                 continue
-            if code == TOO_SMALL:
-                self.load(ctx.t, state)
-                values = rt.flow()
-                what = (f"the flow of mode '{self.mode}' is not finite" if not np.all(np.isfinite(values))
-                        else f"the ODE solver failed in mode '{self.mode}': Required step size is less than "
-                             f"spacing between numbers.")
-                raise self.fail(what, ctx.t, state)
+            if code == TOO_SMALL:  # scipy's RK45 message for it
+                raise self.step_failed(rt, ctx.t, state, "Required step size is less than spacing between numbers.")
             if code == CRAWLING:
                 raise self.fail(self.crawl_message(ctx.t - ctx.t_old, "the compiled Dormand-Prince stepper"), ctx.t,
                                 state)

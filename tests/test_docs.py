@@ -321,3 +321,36 @@ def test_the_campaign_throughput_figures_are_the_benchmark_results():
     assert "\n| backend | configuration | seconds | runs / s | runs / s per core | speed-up |\n" in text
     assert ("under 45 s on 2 cores, is **not met**" in text) == (study["compiled"] >= 45.0)
     assert f"{study['compiled']:.1f} s, against {study['vm']:.1f} s" in text
+
+
+def test_where_each_rule_lives_names_code_that_exists():
+    """docs/semantics.md, "Where each rule lives": every file it names exists and every name after
+    a file is defined there (a Python attribute path, or a C function), so the table cannot point
+    to code that moved (it named Run.flow and Run.record_event after they moved out of run.py)."""
+    import importlib
+    import inspect
+    import re
+
+    table = (ROOT / "docs" / "semantics.md").read_text().split("## Where each rule lives", 1)[1].split("\n## ", 1)[0]
+    checked = 0
+    for row in table.splitlines()[2:]:
+        if not row.startswith("|"):
+            continue
+        where = row.rstrip().rstrip("|").rsplit("|", 1)[1]
+        for part in where.split(";"):
+            quoted = re.findall(r"`([^`]+)`", part)
+            if not quoted:
+                continue
+            path, names = ROOT / quoted[0], quoted[1:]
+            assert path.is_file(), (row, path)
+            for name in names:
+                if path.suffix == ".c":
+                    assert re.search(rf"^\w[\w\s\*]*\b{name}\(", path.read_text(), re.M), (row, name)
+                else:
+                    target = importlib.import_module(".".join(path.relative_to(ROOT).with_suffix("").parts))
+                    for attribute in name.split("."):
+                        target = getattr(target, attribute)  # AttributeError names what is missing
+                    # defined in that file, not only reachable from it (a method a mixin brings)
+                    assert Path(inspect.getsourcefile(target)).resolve() == path.resolve(), (row, name)
+                checked += 1
+    assert checked >= 20
