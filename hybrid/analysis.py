@@ -60,7 +60,8 @@ class ModeInfo:
     event_atoms: list[Relation] = field(default_factory=list)
     output_arrays: dict[str, list[ca.SX]] = field(default_factory=dict)
     scope: Scope | None = None
-    # id(relation atom of the invariant or a guard) -> its position in ``relations``
+    # id(relation atom of the invariant or a guard) -> its position in ``relations`` (atoms of
+    # different guards with the same kind and g share one position)
     atom_index: dict[int, int] = field(default_factory=dict)
 
 
@@ -263,7 +264,7 @@ def _output_order(mode, where: str) -> list[str]:
         raise ModelError(f"{where}, outputs: they depend on each other in a cycle ({cycle})") from None
 
 
-def parameter_vector(automaton: "Automaton", analysis: Analysis, overrides: dict[str, Any] | None = None) -> np.ndarray:
+def parameter_vector(automaton: "Automaton", overrides: dict[str, Any] | None = None) -> np.ndarray:
     """The parameter part of z, from the automaton's values and optional overrides."""
     values = dict(automaton.params)
     for key, value in (overrides or {}).items():
@@ -280,12 +281,6 @@ def parameter_vector(automaton: "Automaton", analysis: Analysis, overrides: dict
         value = values[key]
         out.extend(value if isinstance(value, tuple) else (value,))
     return np.asarray(out, dtype=float)
-
-
-def relation_index(info: ModeInfo) -> dict[int, int]:
-    """id(relation atom) -> its position among the mode's relations.  Atoms
-    of different guards with the same kind and g share one position."""
-    return info.atom_index
 
 
 def relation_key(rel: Relation) -> tuple[str, str]:

@@ -130,7 +130,7 @@ class _Folder:
             atomic_write(self.out / ".write-test", "ok\n")
             (self.out / ".write-test").unlink()
         except OSError as exc:
-            raise CampaignError(f"campaign: cannot write to {self.out}: {exc.strerror or exc}") from None
+            raise CampaignError(f"cannot write to {self.out}: {exc.strerror or exc}") from None
         path = self.out / "manifest.json"
         if path.exists() and not self.force:
             try:
@@ -139,10 +139,10 @@ class _Folder:
                 if not isinstance(parameters, dict) or not isinstance(parameters.get("parameters", {}), dict):
                     raise TypeError
             except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
-                raise CampaignError(f"campaign: {path} is not a campaign manifest; use --force (force=True) "
+                raise CampaignError(f"{path} is not a campaign manifest; use --force (force=True) "
                                     f"to start afresh, or another output folder") from None
             if digest(parameters) != self.digest:
-                raise CampaignError(f"campaign: {self.out} was started with other parameters: "
+                raise CampaignError(f"{self.out} was started with other parameters: "
                                     f"{'; '.join(_differences(self.manifest, parameters))}; use --force "
                                     f"(force=True) to start afresh, or another output folder")
         elif path.exists() or self.force:
@@ -156,7 +156,7 @@ class _Folder:
         try:
             atomic_write(path, text)
         except OSError as exc:
-            raise CampaignError(f"campaign: cannot write {path}: {exc.strerror or exc}") from None
+            raise CampaignError(f"cannot write {path}: {exc.strerror or exc}") from None
 
     def path(self, k: int) -> Path:
         return self.runs / f"run_{k:05d}.json"
@@ -238,15 +238,16 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
 
 def _check_counts(n_runs: Any, workers: Any) -> None:
     if isinstance(n_runs, bool) or not isinstance(n_runs, int) or n_runs < 1:
-        raise CampaignError(f"campaign: the number of runs must be a positive integer, not {_short(repr(n_runs))}")
+        raise CampaignError(f"the number of runs must be a positive integer, not {_short(repr(n_runs))}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise CampaignError(f"campaign: workers must be a positive integer, not {_short(repr(workers))}")
+        raise CampaignError(f"workers must be a positive integer, not {_short(repr(workers))}")
 
 
 def run_campaign(task: Callable[[int], Any], n_runs: int, *, parameters: Mapping[str, Any],
                  out: str | Path | None = None, workers: int | None = None, scheduler: Any = None,
                  progress: bool = True, force: bool = False, desc: str = "runs",
-                 report: Callable[[str], None] | None = None, name: str = "campaign") -> list[Any]:
+                 report: Callable[[str], None] | None = None, name: str = "campaign",
+                 prepare: Callable[[], None] | None = None) -> list[Any]:
     """``[task(0), ..., task(n_runs - 1)]``, computed on ``workers`` processes (default: all
     cores), or on a Dask scheduler (an address or a ``Client``).  ``task`` must be picklable
     (a module-level function or a ``functools.partial`` of one) and return JSON data.
@@ -257,19 +258,17 @@ def run_campaign(task: Callable[[int], Any], n_runs: int, *, parameters: Mapping
     Raises :class:`CampaignError` (a ``ModelError``) on bad counts, an unusable folder,
     another campaign holding the folder, a failed write, a failed run, or Ctrl-C, each time
     with every finished run kept on disk.  ``name`` begins every message (``hybrid.sweep``
-    runs its grid as a campaign named "sweep")."""
+    runs its grid as a campaign named "sweep").  ``prepare()`` is called once in this process
+    just before it forks a pool of workers, which inherit what it built (it is not called when
+    the runs go to a Dask scheduler or to one worker, or are all in the folder already)."""
     report = report or (lambda line: print(f"{name}: {line}", file=sys.stderr))
     try:
-        return _run(task, n_runs, parameters, out, workers, scheduler, progress, force, desc, report)
+        return _run(task, n_runs, parameters, out, workers, scheduler, progress, force, desc, report, prepare)
     except CampaignError as exc:
-        # the messages below say "campaign: ..." (a failed run's comes from a worker process)
-        text = str(exc)
-        if name != "campaign" and text.startswith("campaign: "):
-            raise type(exc)(f"{name}: {text[len('campaign: '):]}") from None
-        raise
+        raise type(exc)(f"{name}: {exc}") from None  # every message below is the campaign's own
 
 
-def _run(task, n_runs, parameters, out, workers, scheduler, progress, force, desc, report) -> list[Any]:
+def _run(task, n_runs, parameters, out, workers, scheduler, progress, force, desc, report, prepare) -> list[Any]:
     _check_counts(n_runs, workers)
     from . import __version__
 
@@ -277,42 +276,42 @@ def _run(task, n_runs, parameters, out, workers, scheduler, progress, force, des
     canonical(manifest)  # parameters must be JSON data; a TypeError here names the culprit
     client, own = _connect(scheduler)  # before any file is touched: a bad address fails first
     try:
-        return _in_folder(task, n_runs, manifest, out, workers, client, progress, force, desc, report)
+        return _in_folder(task, n_runs, manifest, out, workers, client, progress, force, desc, report, prepare)
     finally:
         if own:
             client.close()
 
 
-def _in_folder(task, n_runs, manifest, out, workers, client, progress, force, desc, report) -> list[Any]:
+def _in_folder(task, n_runs, manifest, out, workers, client, progress, force, desc, report, prepare) -> list[Any]:
     if out is None:
-        return _compute(task, n_runs, {}, None, workers, client, progress, desc)
+        return _compute(task, n_runs, {}, None, workers, client, progress, desc, prepare)
     from filelock import FileLock, Timeout
 
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise CampaignError(f"campaign: cannot create {out}: {exc.strerror or exc}") from None
+        raise CampaignError(f"cannot create {out}: {exc.strerror or exc}") from None
     lock = FileLock(str(out / ".lock"), timeout=0)
     try:
         lock.acquire()
     except Timeout:
-        raise CampaignError(f"campaign: another campaign is writing to {out} (it holds {out / '.lock'}); wait for "
+        raise CampaignError(f"another campaign is writing to {out} (it holds {out / '.lock'}); wait for "
                             f"it to finish or use another output folder") from None
     except OSError as exc:
-        raise CampaignError(f"campaign: cannot lock {out}: {exc.strerror or exc}") from None
+        raise CampaignError(f"cannot lock {out}: {exc.strerror or exc}") from None
     try:
         folder = _Folder(out, manifest, force)
         folder.open()
         done = folder.finished(n_runs)
         for line in folder.problems:
             report(line)
-        return _compute(task, n_runs, done, folder, workers, client, progress, desc)
+        return _compute(task, n_runs, done, folder, workers, client, progress, desc, prepare)
     finally:
         lock.release()
 
 
-def _compute(task, n_runs, done, folder, workers, client, progress, desc) -> list[Any]:
+def _compute(task, n_runs, done, folder, workers, client, progress, desc, prepare) -> list[Any]:
     results = dict(done)
     todo = [k for k in range(n_runs) if k not in results]
     bar = tqdm(total=n_runs, initial=n_runs - len(todo), unit="run", disable=not progress, desc=desc)
@@ -336,10 +335,12 @@ def _compute(task, n_runs, done, folder, workers, client, progress, desc) -> lis
             for k in todo:
                 finished(k, _call(task, k))
         else:
+            if prepare is not None:
+                prepare()
             _on_pool(task, todo, min(workers or os.cpu_count() or 1, len(todo)), finished)
     except KeyboardInterrupt:
         resume = " (run the same command again to resume)" if folder is not None else ""
-        raise CampaignInterrupted(f"campaign: interrupted; {kept()}{resume}") from None
+        raise CampaignInterrupted(f"interrupted; {kept()}{resume}") from None
     except CampaignError as exc:
         raise CampaignError(f"{exc}; {kept()}") from None
     finally:
@@ -353,7 +354,7 @@ def _call(task, k):
     except (KeyboardInterrupt, CampaignError):
         raise
     except Exception as exc:  # a failed run ends the campaign, reported in one line
-        raise CampaignError(f"campaign: run {k} failed: {type(exc).__name__}: {exc}") from None
+        raise CampaignError(f"run {k} failed: {type(exc).__name__}: {exc}") from None
 
 
 def _on_pool(task, todo, workers, finished) -> None:
@@ -379,13 +380,13 @@ def _connect(scheduler: Any) -> tuple[Any, bool]:
     try:
         from dask.distributed import Client
     except ImportError:
-        raise CampaignError("campaign: a scheduler needs dask.distributed (pip install 'dask[distributed]')") from None
+        raise CampaignError("a scheduler needs dask.distributed (pip install 'dask[distributed]')") from None
     if isinstance(scheduler, Client):
         return scheduler, False
     try:
         return Client(scheduler, timeout="5s"), True
     except Exception as exc:  # OSError, TimeoutError, ValueError: a bad or unreachable address
-        raise CampaignError(f"campaign: cannot connect to the Dask scheduler at {_short(str(scheduler))}: "
+        raise CampaignError(f"cannot connect to the Dask scheduler at {_short(str(scheduler))}: "
                             f"{type(exc).__name__}: {_short(str(exc), 120)}") from None
 
 

@@ -45,9 +45,12 @@ def _check_outputs(args: argparse.Namespace, flags: tuple[str, ...]) -> None:
 
 
 def _simulate_options(args: argparse.Namespace) -> dict:
-    if args.method is None:
-        args.method = "RK45" if args.backend == "compiled" else "LSODA"
-    options = {"method": args.method, "rtol": args.rtol, "atol": args.atol, "max_jumps": args.max_jumps,
+    from .run import default_method
+
+    # named in the options (a sweep's manifest records it, as it did before the default depended
+    # on the backend)
+    options = {"method": args.method or default_method(args.backend), "rtol": args.rtol, "atol": args.atol,
+               "max_jumps": args.max_jumps,
                "jacobian": args.jacobian, "ties": args.ties, "policy": read.parse_policy(args.policy),
                "backend": args.backend}
     if args.max_step is not None:
@@ -86,7 +89,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if options["dense_output"]:
         print(f"dense output kept for {traj.flow_intervals} flow intervals")
     stats = traj.stats
-    stepper = f"{args.method} (compiled)" if args.backend == "compiled" else args.method
+    stepper = f"{options['method']} (compiled)" if args.backend == "compiled" else options["method"]
     print(f"solver       {stepper}: {stats['steps']} steps, {stats['nfev']} flow evaluations, "
           f"{stats['njev']} Jacobians ({stats.get('exact_jacobians', 0)} exact), {stats['nlu']} LU decompositions")
     if args.json:

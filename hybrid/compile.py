@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from . import crossing
-from .analysis import Analysis, ModeInfo, analyse, relation_index
+from .analysis import Analysis, ModeInfo, analyse
 from .expr import And, BoolExpr, IfElse, Not, Or, Relation
 
 if TYPE_CHECKING:
@@ -89,7 +89,7 @@ class Compiled:
             self.relation_values[name] = ca.Function(f"relation_values_{info.number}", [z], [ca.cse(values)])
             # What the per-step check needs (no third derivative, no noise: half the work).
             self.step_state[name] = ca.Function(f"step_state_{info.number}", [z, tols], [reduced])
-            self.condition_sets[name] = crossing.Conditions(info.relations, relation_index(info),
+            self.condition_sets[name] = crossing.Conditions(info.relations, info.atom_index,
                                                             [tr.guard for tr in info.transitions], info.invariant,
                                                             info.event_relations)
             self.step_check[name] = crossing.step_check(self.step_state[name], self.condition_sets[name],
@@ -159,7 +159,7 @@ def _conditions(info: ModeInfo) -> ca.Function:
     relations' truth values, so that evaluating all of them is one call
     however many transitions a family expands to."""
     truth = ca.SX.sym("truth", len(info.relations))
-    index = relation_index(info)
+    index = info.atom_index
     atoms = {k: truth[k] for k in range(len(info.relations))}
 
     def build(node: BoolExpr) -> ca.SX:
@@ -208,15 +208,20 @@ _SHARED_SIZE = 16
 
 
 def _shared(automaton: "Automaton") -> dict:
-    """The cache entry for the automaton's structure (least recently used dropped first)."""
-    key = automaton.structure_key()
-    entry = _SHARED.get(key)
+    """The cache entry for the automaton's structure (least recently used dropped first), found
+    once per automaton: its structure key is hashed and compared with the stored ones once, not
+    again when the automaton is compiled after being validated."""
+    entry = automaton._cache.get("shared")
     if entry is None:
-        entry = _SHARED[key] = {}
-        while len(_SHARED) > _SHARED_SIZE:
-            _SHARED.popitem(last=False)
-    else:
-        _SHARED.move_to_end(key)
+        key = automaton.structure_key()
+        entry = _SHARED.get(key)
+        if entry is None:
+            entry = _SHARED[key] = {}
+            while len(_SHARED) > _SHARED_SIZE:
+                _SHARED.popitem(last=False)
+        else:
+            _SHARED.move_to_end(key)
+        automaton._cache["shared"] = entry
     return entry
 
 

@@ -18,7 +18,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy import integrate
 
-from .analysis import TransitionInfo, parameter_vector, relation_index
+from .analysis import TransitionInfo, parameter_vector
 from .compile import Evaluator, compiled
 from .errors import ModelError, SimulationError
 from .expr import relations
@@ -37,6 +37,11 @@ METHODS = {"RK23": integrate.RK23, "RK45": integrate.RK45, "DOP853": integrate.D
            "Radau": integrate.Radau, "BDF": integrate.BDF, "LSODA": integrate.LSODA}
 BACKENDS = ("vm", "c", "compiled")
 TERMINATIONS = ("t_final", "terminal", "event", "zeno", "blocked", "max_jumps")
+
+
+def default_method(backend: str) -> str:
+    """The method when none is given: LSODA, or on the compiled stepper its own RK45."""
+    return "RK45" if backend == "compiled" else "LSODA"
 
 
 def _span(t_span) -> tuple[float, float]:
@@ -64,7 +69,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         self.sign = -1.0 if tf < t0 else 1.0
         self.t0, self.tf = self.sign * t0, self.sign * tf
         if method is None:
-            method = "RK45" if backend == "compiled" else "LSODA"
+            method = default_method(backend)
         if isinstance(method, str):
             if method not in METHODS:
                 raise ModelError(f"simulate: unknown method '{method}' (choose from {', '.join(METHODS)})")
@@ -141,7 +146,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         self.analysis = analysis
         self.nc, self.nd = analysis.n_continuous, analysis.n_discrete
         self.z = np.zeros(analysis.z.shape[0])
-        self.z[1 + self.nc + self.nd:analysis.parameters_end] = parameter_vector(automaton, analysis, dict(params or {}))
+        self.z[1 + self.nc + self.nd:analysis.parameters_end] = parameter_vector(automaton, dict(params or {}))
         if inputs and not automaton.inputs:
             raise ModelError(f"simulate: inputs given, but '{automaton.name}' declares no inputs")
         # self.tf is the run's end; self.horizon the end of the inputs' current pieces, where a
@@ -252,7 +257,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         bad = ~np.isfinite(R[:len(R) - m].reshape(-1, m)).all(axis=0)
         k = int(np.flatnonzero(bad)[0]) if bad.any() else 0
         relation = rt.info.relations[k]
-        index = relation_index(rt.info)  # the positions the compiled functions gave the atoms
+        index = rt.info.atom_index  # the positions the compiled functions gave the atoms
         owners = [f"the guard of transition '{tr.name}'" for tr in rt.transitions
                   if any(index.get(id(r)) == k for r in relations(tr.guard))]
         if k in rt.events:

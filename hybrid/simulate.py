@@ -141,7 +141,7 @@ def evaluate(automaton: Automaton, mode: str, state: Mapping[str, float], t: flo
     z = np.zeros(comp.analysis.z.shape[0])
     z[0] = t
     z[1:1 + len(values)] = [values[s] for s in automaton.all_states]
-    z[1 + len(values):comp.analysis.parameters_end] = parameter_vector(automaton, comp.analysis, dict(params or {}))
+    z[1 + len(values):comp.analysis.parameters_end] = parameter_vector(automaton, dict(params or {}))
     given = dict(inputs or {})
     unknown = set(given) - set(automaton.inputs)
     if unknown:

@@ -21,6 +21,8 @@ from .model import Automaton
 URGENT_MARK = "hybrid: urgent"
 #: The comment hybrid writes into every base component: its inputs are all declared by comments.
 WRITTEN_MARK = "hybrid: written by hybrid"
+#: A name SpaceEx reads as one identifier (components, locations, labels).
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 
 _NOT_IN_SPACEEX = ("if", "else", "min", "max", "abs", "sign", "floor", "ceil", "atan2", "hypot", "interp", "interp2",
                    "sum", "argmin", "argmax", "not", "!=")
@@ -129,7 +131,7 @@ def _base_element(root, a: Automaton, where: str, read: set) -> list[str]:
             raise ModelError(f"{where}: transition '{tr.name}' is a family (foreach); write its members out")
     if any(isinstance(v, tuple) for v in a.params.values()):
         raise ModelError(f"{where}: parameter arrays have no SpaceEx equivalent")
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z_0-9]*", a.name):
+    if not _IDENTIFIER.fullmatch(a.name):
         raise ModelError(f"{where}: the name '{a.name}' is not a SpaceEx component id (letters, digits and _)")
     base = ET.SubElement(root, "component", {"id": a.name})
     base.append(ET.Comment(WRITTEN_MARK))
@@ -159,10 +161,10 @@ def _base_element(root, a: Automaton, where: str, read: set) -> list[str]:
                                       "dynamics": "const"})
     labels = list(dict.fromkeys(tr.label for tr in a.transitions if tr.label))
     for label in labels:
-        if not re.fullmatch(r"[A-Za-z_][A-Za-z_0-9]*", label):
+        if not _IDENTIFIER.fullmatch(label):
             raise ModelError(f"{where}: label '{label}' is not a SpaceEx name (letters, digits and _)")
     for m in a.modes:
-        if not re.fullmatch(r"[A-Za-z_][A-Za-z_0-9]*", m.name):
+        if not _IDENTIFIER.fullmatch(m.name):
             raise ModelError(f"{where}: mode '{m.name}' is not a SpaceEx location name (letters, digits and _)")
     for label in labels:
         ET.SubElement(base, "param", {"name": label, "type": "label", "local": "false"})

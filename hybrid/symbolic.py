@@ -59,7 +59,7 @@ class SymbolicView:
         self.inputs: dict[str, ca.SX] = {u: z[k] for u, k in self._analysis.input_slots.items()}
         self._piece = ca.vertcat(*[z[k + j] for k in self._analysis.input_slots.values() for j in (1, 2)]) \
             if self.inputs else ca.SX(0, 1)
-        self.parameter_values = parameter_vector(automaton, self._analysis)
+        self.parameter_values = parameter_vector(automaton)
 
     def _mode(self, mode: str):
         info = self._analysis.modes.get(mode)

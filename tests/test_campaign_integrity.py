@@ -318,3 +318,28 @@ def test_results_do_not_depend_on_the_number_of_workers(tmp_path):
     one, _ = quiet(task=square, n_runs=6, parameters={}, out=tmp_path / "one", workers=1)
     two, _ = quiet(task=square, n_runs=6, parameters={}, out=tmp_path / "two", workers=2)
     assert one == two == [square(k) for k in range(6)]
+
+
+def test_prepare_runs_once_in_the_parent_just_before_a_pool_and_messages_carry_the_name(tmp_path):
+    """run_campaign(..., prepare=) (what a navigation campaign warms its compiled functions with):
+    called once, in this process, before a pool of workers is forked; not for one worker, nor
+    when the folder holds every run already.  ``name`` begins every error message."""
+    calls = []
+
+    def prepare():
+        calls.append(os.getpid())
+
+    assert run_campaign(square, 4, parameters={"t": 1}, workers=2, progress=False, prepare=prepare) == \
+        [square(k) for k in range(4)]
+    assert calls == [os.getpid()]
+    calls.clear()
+    run_campaign(square, 4, parameters={"t": 1}, workers=1, progress=False, prepare=prepare)
+    assert calls == []
+    out = tmp_path / "c"
+    run_campaign(square, 4, parameters={"t": 1}, out=out, workers=2, progress=False, prepare=prepare)
+    run_campaign(square, 4, parameters={"t": 1}, out=out, workers=2, progress=False, prepare=prepare)  # all kept
+    assert calls == [os.getpid()]
+    with pytest.raises(CampaignError, match=r"^campaign: workers must be a positive integer"):
+        run_campaign(square, 4, parameters={"t": 1}, workers=0)
+    with pytest.raises(CampaignError, match=r"^sweep: .* was started with other parameters"):
+        run_campaign(square, 4, parameters={"t": 2}, out=out, workers=1, progress=False, name="sweep")

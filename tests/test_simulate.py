@@ -424,7 +424,7 @@ def test_an_output_alone_gives_the_floats_of_its_modes_outputs_together():
     comp = compiled(model)
     analysis = comp.analysis
     z = np.zeros(analysis.z.shape[0])
-    z[1 + 1:analysis.parameters_end] = parameter_vector(model, analysis, {})
+    z[1 + 1:analysis.parameters_end] = parameter_vector(model, {})
     together = Evaluator(comp.outputs["m"], z)
     assert list(analysis.modes["m"].outputs) == ["gap", "near", "mix"]
     for name in ("gap", "near", "mix"):

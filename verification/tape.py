@@ -37,7 +37,8 @@ HULL = 1000
 OPS["hull"] = HULL
 OP_NAMES: dict[int, str] = {code: name for name, code in OPS.items()}
 
-#: The operations every evaluator computes with its own numbers' operators (floats, arb, mpmath.iv)
+#: The operations the evaluators of floats and exact numbers (arb, mpmath.iv) compute with their own
+#: numbers' operators (verification.intervals rounds its own)
 ARITHMETIC = {ca.OP_ADD: operator.add, ca.OP_SUB: operator.sub, ca.OP_MUL: operator.mul}
 
 

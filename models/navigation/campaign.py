@@ -126,13 +126,12 @@ def campaign(n_runs: int, n_obstacles: int = 10, seed: int = 0, workers: int | N
         parameters["model"] = structure(n_obstacles, seed, safety, moving, rules)
     task = partial(_pair, seed=seed, n_obstacles=n_obstacles, safety=safety, t_final=t_final, moving=moving,
                    compare=compare, rules=rules, backend=backend)
-    if scheduler is None and n_runs > 1:
-        # Build the compiled functions of the environments' structure here, once: the pool's workers
-        # are forked from this process and inherit them instead of each building its own (3 s a
-        # worker at 10 obstacles, the parent then idle while they run).
-        run_pair(seed, n_obstacles, safety, 1e-3, moving, compare, rules, backend)
+    # Build the compiled functions of the environments' structure once, before the pool's workers
+    # are forked from this process: they inherit them instead of each building its own (3 s a
+    # worker at 10 obstacles, the parent then idle while they run).
+    warm_up = partial(run_pair, seed, n_obstacles, safety, 1e-3, moving, compare, rules, backend)
     pairs = run_campaign(task, n_runs, parameters=parameters, out=out, workers=workers, scheduler=scheduler,
-                         progress=progress, force=force,
+                         progress=progress, force=force, prepare=warm_up,
                          desc=f"{n_obstacles} obstacles, safety {'on' if safety else 'off'}")
     rows = [row for pair in pairs for row in pair]
     rows.sort(key=lambda r: (r["run"], not variant(r)))

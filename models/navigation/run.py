@@ -16,7 +16,8 @@ from .scenario import Scenario
 
 # A jump chain at one instant can hold several adaptation events of three jumps each (event,
 # adapt v, adapt w): the Zeno monitor's window is widened so that only real chattering counts.
-SOLVER = {"method": "LSODA", "rtol": 1e-7, "atol": 1e-9, "zeno_window": 30}
+# The method is simulate's default (LSODA; the compiled stepper's own RK45 with backend="compiled").
+SOLVER = {"rtol": 1e-7, "atol": 1e-9, "zeno_window": 30}
 
 
 @dataclass
@@ -67,8 +68,6 @@ def run(scenario: Scenario, adaptive: bool = True, safety: bool = True, t_final:
         waypoints = plan(scenario)
     model = build(scenario, adaptive=adaptive, safety=safety, sample_time=sample_time, waypoints=waypoints)
     options = {**SOLVER, **solver}
-    if options.get("backend") == "compiled" and "method" not in solver:
-        options.pop("method")  # the compiled stepper is Dormand-Prince 5(4): its own method
     try:
         traj = hybrid.simulate(model, t_final, dense_output=True, **options)
     except hybrid.SimulationError as exc:
