@@ -7,7 +7,9 @@
 Each configuration runs the same environments (10 obstacles, seeds 0..runs-1, with and without
 the adaptive function), on each backend (``vm``: scipy's LSODA on CasADi's virtual machine, as
 the shipped studies; ``compiled``: hybrid.stepper); the compiled functions are warmed up in
-every worker first.  ``--study N`` also times the whole study (N environments, 2 workers).
+every worker first.  ``--study N`` also times the whole study (N environments, 2 workers) twice
+per backend, alternated (vm, compiled, vm, compiled), without progress bars inside the timing:
+the medians, and the median ratio of the two pairs.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pathlib import Path
 
 from models.navigation.campaign import campaign
 from timing import timed
+from tqdm import tqdm
 
 
 
@@ -54,23 +57,30 @@ def main() -> None:
             for name, times in results.items():
                 t = statistics.median(times)
                 cores = 1 if name == "1 worker" else 2
-                rows.append({"backend": backend, "configuration": name, "seconds": t, "envs_per_s": args.runs / t,
+                rows.append({"backend": backend, "configuration": name, "seconds": t,
                              "runs_per_s": 2 * args.runs / t, "runs_per_s_per_core": 2 * args.runs / t / cores,
                              "speedup": base / t})
-            if args.study:
-                study[backend] = timed(lambda: campaign(args.study, 10, seed=0, workers=2, progress=True,
-                                                        backend=backend))[0]
+        if args.study:
+            # the whole study once per backend, alternated, twice: the machine's speed drifts over
+            # the minutes a study takes, and the ratio of each pair is what the backends change
+            for backend in tqdm(2 * list(args.backends), desc=f"the study, {args.study} environments"):
+                study.setdefault(backend, []).append(
+                    timed(lambda: campaign(args.study, 10, seed=0, workers=2, progress=False, backend=backend))[0])
     print(f"{args.runs} environments (2 runs each), 10 obstacles, medians of {args.repeats}")
     print(f"{'backend':9} {'configuration':26} {'seconds':>8} {'runs/s':>8} {'per core':>9} {'speed-up':>9}")
     for r in rows:
         print(f"{r['backend']:9} {r['configuration']:26} {r['seconds']:8.2f} {r['runs_per_s']:8.2f} "
               f"{r['runs_per_s_per_core']:9.2f} {r['speedup']:9.2f}")
     for backend, seconds in study.items():
-        print(f"the study, {args.study} environments on 2 workers, {backend}: {seconds:.1f} s")
+        print(f"the study, {args.study} environments on 2 workers, {backend}: "
+              f"{', '.join(f'{s:.1f}' for s in seconds)} s")
+    ratio = (statistics.median(a / b for a, b in zip(study["vm"], study["compiled"]))
+             if {"vm", "compiled"} <= set(study) else None)
     if args.out:
         Path(args.out).write_text(json.dumps({"runs": args.runs, "repeats": args.repeats, "rows": rows,
-                                              "study_environments": args.study, "study_seconds": study},
-                                             indent=1) + "\n")
+                                              "study_environments": args.study,
+                                              "study_seconds": {b: statistics.median(v) for b, v in study.items()},
+                                              "study_runs": study, "study_speedup": ratio}, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -14,7 +14,8 @@ compiled stepper"; issue 16's targets).
   is at most the compiled path's, so at least as accurate.
 * navigation, 10 obstacles, 200 s (five scenes, seeds 1-5): the scipy path as shipped (LSODA on
   CasADi's virtual machine), LSODA on compiled functions (``backend="c"``) and the compiled path;
-  the speed-up is the median over repeats of (sum over scenes, scipy path) / (sum, compiled);
+  each timed max(3, repeats // 3) times, alternated; the speed-up is the median over those
+  repeats of (sum over scenes, scipy path) / (sum, compiled);
   and the largest difference of jump times from scipy's RK45 (the same method) on these scenes.
 
 CPU seconds (``time.process_time``), medians; the first call of each (building and compiling) is
@@ -26,28 +27,15 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import time
 from pathlib import Path
 
-import numpy as np
-from core import hand_ball, hand_thermostat
+from core import event_error, jump_times, small_problems
+from timing import cpu_timed as cpu
 from tqdm import tqdm
 
 import hybrid
-from models import bouncing_ball, thermostat
 
 RTOL, ATOL = 1e-9, 1e-12
-
-
-def cpu(fn):
-    start = time.process_time()
-    out = fn()
-    return time.process_time() - start, out
-
-
-def error(times, exact) -> float:
-    n = min(len(times), len(exact))
-    return float(np.max(np.abs(np.asarray(times[:n]) - np.asarray(exact[:n]))))
 
 
 #: The tolerances tried for hand LSODA at equal accuracy (atol scaled with rtol, as RTOL and ATOL):
@@ -60,29 +48,17 @@ def equal_accuracy(hand, exact, target: float) -> float | None:
     """The loosest rtol of LADDER at which ``hand(rtol, atol)`` is as accurate as ``target`` (the
     compiled path's error), or None."""
     for rtol in LADDER:
-        if error(hand(rtol, ATOL * rtol / RTOL), exact) <= target:
+        if event_error("hand LSODA", hand(rtol, ATOL * rtol / RTOL), exact) <= target:
             return rtol
     return None
 
 
 def small_models(repeats: int) -> list[dict]:
-    ball = bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0))
-    g, e, x0 = ball.params["g"], ball.params["e"], ball.initial["state"]["x"]
-    therm = thermostat.build()
-    cases = {
-        "ball (40 bounces)": (
-            lambda: [jp.t for jp in hybrid.simulate(ball, 100.0, backend="compiled", rtol=RTOL, atol=ATOL,
-                                                    max_jumps=40).jumps],
-            lambda m, rtol, atol: hand_ball(e, g, x0, 40, m, rtol, atol),
-            bouncing_ball.impact_times(ball, 40)),
-        "thermostat (1000 s)": (
-            lambda: [jp.t for jp in hybrid.simulate(therm, 1000.0, backend="compiled", rtol=RTOL, atol=ATOL).jumps],
-            lambda m, rtol, atol: hand_thermostat(therm.params, therm.initial["state"]["x"], 1000.0, m, rtol, atol),
-            thermostat.switch_times(therm, 247)),
-    }
+    cases = small_problems(backend="compiled", rtol=RTOL, atol=ATOL)
     rows = []
     for name, (compiled_run, hand_loop, exact) in cases.items():
-        target = error(compiled_run(), exact)
+        first = compiled_run()
+        target = event_error(name, jump_times(first), exact)
         # hand LSODA at the tolerances of the compiled path is less accurate: it is also timed at the
         # loosest tolerance of LADDER that is as accurate (a work-precision comparison)
         equal = equal_accuracy(lambda rtol, atol: hand_loop("LSODA", rtol, atol), exact, target)
@@ -100,12 +76,12 @@ def small_models(repeats: int) -> list[dict]:
                 t_hand, results[m] = cpu(hand)
                 seconds[m].append(t_hand)
                 ratios[m].append(t_hand / t_compiled)
-        row = {"problem": name, "events": len(results["compiled"]), "hand_LSODA_equal_rtol": equal,
+        row = {"problem": name, "events": len(exact), "steps": first.stats["steps"], "hand_LSODA_equal_rtol": equal,
                "compiled_seconds": statistics.median(seconds["compiled"]),
-               "compiled_error": error(results["compiled"], exact)}
+               "compiled_error": event_error(name, jump_times(results["compiled"]), exact)}
         for m in hands:
             row[f"hand_{m}_seconds"] = statistics.median(seconds[m])
-            row[f"hand_{m}_error"] = error(results[m], exact)
+            row[f"hand_{m}_error"] = event_error(f"{name}, hand {m}", results[m], exact)
             row[f"speedup_vs_hand_{m}"] = statistics.median(ratios[m])
         rows.append(row)
         print(json.dumps(row), flush=True)
@@ -126,14 +102,15 @@ def navigation(repeats: int) -> dict:
             totals[name].append(sum(cpu(lambda m=m: hybrid.simulate(m, 200.0, max_jumps=10**6, **options))[0]
                                     for m in models))
     runs = {name: [hybrid.simulate(m, 200.0, max_jumps=10**6, **options) for m in models]
-            for name, options in {**configurations, "scipy RK45": {"method": "RK45"}}.items()}
+            for name, options in {"scipy path": {}, "compiled": {"backend": "compiled"},
+                                  "scipy RK45": {"method": "RK45"}}.items()}
     jumps = {name: [len(traj.jumps) for traj in trajs] for name, trajs in runs.items()}
     # the same jumps (labels) as scipy's RK45, and how far apart in time
     same = all([jp.label for jp in a.jumps] == [jp.label for jp in b.jumps]
                for a, b in zip(runs["compiled"], runs["scipy RK45"]))
     apart = max(max((abs(x.t - y.t) for x, y in zip(a.jumps, b.jumps)), default=0.0)
                 for a, b in zip(runs["compiled"], runs["scipy RK45"]))
-    row = {"problem": "navigation, 10 obstacles, 5 scenes", "jumps": jumps["compiled"],
+    row = {"problem": "navigation, 10 obstacles, 5 scenes", "repeats": repeats, "jumps": jumps["compiled"],
            "scipy_jumps": jumps["scipy path"], "same_jumps_as_rk45": same, "jump_time_difference_vs_rk45": apart,
            **{f"{name.replace(' ', '_')}_seconds": statistics.median(v) for name, v in totals.items()},
            "speedup_vs_scipy_path": statistics.median(a / b for a, b in zip(totals["scipy path"], totals["compiled"])),

@@ -73,6 +73,38 @@ def hand_thermostat(p, x0, t_final, method, rtol, atol):
 
 
 
+def small_problems(**simulate_options) -> dict[str, tuple]:
+    """The two small problems of the core and compiled benchmarks: name -> (``run()``: the
+    trajectory of ``hybrid.simulate(model, t_final, **simulate_options)``, ``hand(method, rtol,
+    atol)``: the hand loop's event times, the closed-form event times of the whole run)."""
+    ball = bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0))
+    g, e, x0 = ball.params["g"], ball.params["e"], ball.initial["state"]["x"]
+    therm = thermostat.build()
+    return {
+        "ball (40 bounces)": (
+            lambda: hybrid.simulate(ball, 100.0, max_jumps=40, **simulate_options),
+            lambda method, rtol, atol: hand_ball(e, g, x0, 40, method, rtol, atol),
+            bouncing_ball.impact_times(ball, 40)),
+        "thermostat (1000 s)": (
+            lambda: hybrid.simulate(therm, 1000.0, **simulate_options),
+            lambda method, rtol, atol: hand_thermostat(therm.params, therm.initial["state"]["x"], 1000.0, method,
+                                                       rtol, atol),
+            [t for t in thermostat.switch_times(therm, 400) if t < 1000.0]),
+    }
+
+
+def jump_times(traj: hybrid.HybridTrajectory) -> list[float]:
+    return [jp.t for jp in traj.jumps]
+
+
+def event_error(name: str, times, exact) -> float:
+    """The largest event-time error against the closed form; a run with another number of
+    events than the closed form stops the benchmark (it would compare the wrong events)."""
+    if len(times) != len(exact):
+        raise SystemExit(f"{name}: {len(times)} events, the closed form has {len(exact)}")
+    return float(np.max(np.abs(np.asarray(times) - np.asarray(exact))))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=15)
@@ -82,22 +114,8 @@ def main() -> None:
     args = parser.parse_args()
     method, rtol, atol = args.method, args.rtol, args.atol
 
-    ball = bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0))
-    ball_exact = np.array(bouncing_ball.impact_times(ball, 40))
-    therm = thermostat.build()
-    therm_exact = np.array(thermostat.switch_times(therm, 247))
-    g, e, x0 = ball.params["g"], ball.params["e"], ball.initial["state"]["x"]
-
-    problems = {
-        "ball (40 bounces)": (
-            lambda: [jp.t for jp in hybrid.simulate(ball, 100.0, method=method, rtol=rtol, atol=atol,
-                                                    max_jumps=40).jumps],
-            lambda: hand_ball(e, g, x0, 40, method, rtol, atol), ball_exact),
-        "thermostat (1000 s)": (
-            lambda: [jp.t for jp in hybrid.simulate(therm, 1000.0, method=method, rtol=rtol, atol=atol).jumps],
-            lambda: hand_thermostat(therm.params, therm.initial["state"]["x"], 1000.0, method, rtol, atol),
-            therm_exact),
-    }
+    problems = {name: (run, lambda hand=hand: hand(method, rtol, atol), exact) for name, (run, hand, exact)
+                in small_problems(method=method, rtol=rtol, atol=atol).items()}
     for fw, hand, _ in problems.values():  # warm-up: compile the CasADi functions once
         fw(), hand()
     print(f"method {method}, rtol {rtol:g}, atol {atol:g}, {args.repeats} repeats (medians)\n")
@@ -112,11 +130,8 @@ def main() -> None:
             fw_times.append(t_fw)
             hand_times.append(t_hand)
             ratios.append(t_fw / t_hand)
-        n = min(len(ev_fw), len(ev_hand), len(exact))
-        if not (len(ev_fw) == len(ev_hand) == len(exact)):
-            print(f"  note: event counts differ: hybrid {len(ev_fw)}, hand {len(ev_hand)}, exact {len(exact)}")
-        err_fw = np.max(np.abs(np.array(ev_fw[:n]) - exact[:n]))
-        err_hand = np.max(np.abs(np.array(ev_hand[:n]) - exact[:n]))
+        n = len(exact)
+        err_fw, err_hand = event_error(name, jump_times(ev_fw), exact), event_error(f"{name}, hand loop", ev_hand, exact)
         print(f"{name:22} {1e3 * statistics.median(fw_times):10.2f} {1e3 * statistics.median(hand_times):10.2f} "
               f"{statistics.median(ratios):7.3f} {n:7d} {err_fw:11.2e} {err_hand:11.2e}")
 

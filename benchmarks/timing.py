@@ -8,3 +8,10 @@ def timed(fn):
     start = time.perf_counter()
     out = fn()
     return time.perf_counter() - start, out
+
+
+def cpu_timed(fn):
+    """(CPU seconds of this process, result) of one call."""
+    start = time.process_time()
+    out = fn()
+    return time.process_time() - start, out

@@ -20,8 +20,16 @@ FALLBACK = pytest.mark.filterwarnings("error:simulate. backend='(c|compiled)' is
 
 
 def pytest_collection_modifyitems(config, items):
+    import shutil
+
+    from hybrid.native import compiler
+
+    # tests marked "cc" need the C compiler the compiled backends use ($CC or cc)
+    no_cc = None if shutil.which(compiler()) else pytest.mark.skip(reason=f"no C compiler ('{compiler()}') on this machine")
     for item in items:
         item.add_marker(FALLBACK)
+        if no_cc is not None and "cc" in item.keywords:
+            item.add_marker(no_cc)
     if config.getoption("--run-slow"):
         return
     skip = pytest.mark.skip(reason="slow: run with --run-slow")

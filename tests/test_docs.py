@@ -263,40 +263,60 @@ def test_the_compiled_function_figures_are_the_benchmark_results():
         assert r["same_run"]
 
 
-def test_the_compiled_stepper_figures_are_the_benchmark_results():
-    """issue 16: docs/performance.md, "The compiled stepper", quotes results/compiled.json
-    (benchmarks/compiled.py), and says which targets are met by what that file holds."""
+def _performance(section: str, results: str):
+    """(the section of docs/performance.md, its text joined to one line, results/<results>.json,
+    docs/scripts/performance_tables.py): the page is checked against the file with the
+    script's own table formats."""
+    import importlib.util
     import json
 
-    data = json.loads((ROOT / "results" / "compiled.json").read_text())
-    text = (ROOT / "docs" / "performance.md").read_text().split("## The compiled stepper", 1)[1].split("\n## ", 1)[0]
+    spec = importlib.util.spec_from_file_location("performance_tables", ROOT / "docs" / "scripts" / "performance_tables.py")
+    tables = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tables)
+    text = (ROOT / "docs" / "performance.md").read_text().split(f"## {section}", 1)[1].split("\n## ", 1)[0]
+    return text, " ".join(text.split()), json.loads((ROOT / "results" / f"{results}.json").read_text()), tables
+
+
+def test_the_compiled_stepper_figures_are_the_benchmark_results():
+    """issue 16: docs/performance.md, "The compiled stepper", quotes results/compiled.json
+    (benchmarks/compiled.py): its tables, the command and settings, and which targets are met."""
+    text, prose, data, tables = _performance("The compiled stepper", "compiled")
+    generated = tables.compiled_tables(data).split("\n\n")
+    for line in (generated[1] + "\n" + generated[2]).splitlines():  # the rows of both tables
+        assert f"\n{line}\n" in text, line
     for r in data["rows"]:
-        assert (f"| {r['problem']} | {1e3 * r['compiled_seconds']:.1f} | {1e3 * r['hand_RK45_seconds']:.1f} | "
-                f"**{r['speedup_vs_hand_RK45']:.2f}** | {r['hand_LSODA_equal_rtol']:.0e} | "
-                f"{1e3 * r['hand_LSODA_equal_seconds']:.1f} | **{r['speedup_vs_hand_LSODA_equal']:.2f}** | "
-                f"{1e3 * r['hand_LSODA_seconds']:.1f} | {r['speedup_vs_hand_LSODA']:.2f} | {r['compiled_error']:.1e} | "
-                f"{r['hand_RK45_error']:.1e} | {r['hand_LSODA_equal_error']:.1e} | {r['hand_LSODA_error']:.1e} |") in text
-        # equal accuracy: the compiled stepper is as accurate as the hand loop of its method, and
-        # hand LSODA is timed where it is first as accurate as the compiled stepper
-        assert r["compiled_error"] <= 1.01 * r["hand_RK45_error"] + 1e-13
+        # equal accuracy: the compiled stepper is as accurate as the hand loop of its method (both
+        # at rounding on the ball), and hand LSODA is timed where it is first as accurate
+        assert r["compiled_error"] <= 1.01 * r["hand_RK45_error"] or max(r["compiled_error"], r["hand_RK45_error"]) < 1e-13
         assert r["hand_LSODA_equal_rtol"] is not None, f"{r['problem']}: hand LSODA reached the compiled path's " \
                                                       f"accuracy at no rtol of benchmarks/compiled.py's LADDER"
         assert r["hand_LSODA_equal_error"] <= r["compiled_error"] and r["hand_LSODA_equal_rtol"] <= data["rtol"]
     nav = data["navigation"]
-    assert (f"| {nav['scipy_path_seconds']:.3f} | {nav['compiled_functions_seconds']:.3f} | "
-            f"{nav['compiled_seconds']:.3f} | **{nav['speedup_vs_scipy_path']:.2f}** | "
-            f"{nav['speedup_vs_compiled_functions']:.2f} | {nav['jump_time_difference_vs_rk45']:.1e} s |") in text
     assert nav["jumps"] == nav["scipy_jumps"] and nav["same_jumps_as_rk45"]
+    assert (f"`python benchmarks/compiled.py --repeats {data['repeats']} --out results/compiled.json`" in prose
+            and f"run at rtol {data['rtol']:g}, atol {data['atol']:g}" in prose
+            and f"each backend timed {nav['repeats']} times" in prose)
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        from compiled import LADDER
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    assert "the ladder 1e-9, 5e-10, 2e-10, 1e-10, …, 1e-14" in prose and LADDER[:4] == (1e-9, 5e-10, 2e-10, 1e-10) \
+        and LADDER[-1] == 1e-14
     ball, thermostat = (next(r for r in data["rows"] if r["problem"].startswith(name)) for name in ("ball", "thermostat"))
     # 5x at equal accuracy: against both hand loops of equal accuracy
     met = {name: min(r["speedup_vs_hand_RK45"], r["speedup_vs_hand_LSODA_equal"]) >= 5.0
            for name, r in (("ball", ball), ("thermostat", thermostat))}
-    prose = " ".join(text.split())
+    margin = 100.0 * (min(thermostat["speedup_vs_hand_RK45"], thermostat["speedup_vs_hand_LSODA_equal"]) / 5.0 - 1.0)
     assert (f"the thermostat is {thermostat['speedup_vs_hand_RK45']:.1f}× the hand loop of equal accuracy with RK45" in prose
-            and f"{thermostat['speedup_vs_hand_LSODA_equal']:.1f}× hand LSODA at equal accuracy "
+            and f"{thermostat['speedup_vs_hand_LSODA_equal']:.2f}× hand LSODA at equal accuracy "
                 f"({thermostat['speedup_vs_hand_LSODA']:.1f}× hand LSODA at the same, looser, tolerances)" in prose
             and f"the ball {ball['speedup_vs_hand_RK45']:.1f}× and {ball['speedup_vs_hand_LSODA_equal']:.1f}× "
-                f"({ball['speedup_vs_hand_LSODA']:.1f}×)" in prose)
+                f"({ball['speedup_vs_hand_LSODA']:.1f}×)" in prose
+            and f"The thermostat's margin is {margin:.0f} % above 5×" in prose
+            and f"({ball['steps']} steps for {ball['events']} bounces" in prose)
     assert ("3× the scipy path on navigation is met" in prose) == (nav["speedup_vs_scipy_path"] >= 3.0)
     claim = {(True, True): "is met on the ball and the thermostat",
              (False, True): "is met on the thermostat and **not** on the ball",
@@ -307,20 +327,22 @@ def test_the_compiled_stepper_figures_are_the_benchmark_results():
 
 def test_the_campaign_throughput_figures_are_the_benchmark_results():
     """issue 16: docs/performance.md, "Campaign throughput", quotes results/campaign.json
-    (benchmarks/campaign.py), and says whether the study's target (45 s) is met by it."""
-    import json
-
-    data = json.loads((ROOT / "results" / "campaign.json").read_text())
-    text = (ROOT / "docs" / "performance.md").read_text().split("## Campaign throughput", 1)[1].split("\n## ", 1)[0]
-    for r in data["rows"]:
-        assert (f"\n| {r['backend']} | {r['configuration']} | {r['seconds']:.2f} | {r['runs_per_s']:.2f} | "
-                f"{r['runs_per_s_per_core']:.2f} | {r['speedup']:.2f} |\n") in text
+    (benchmarks/campaign.py): its tables, the command and settings, and whether the study's target
+    (45 s) is met by it."""
+    text, prose, data, tables = _performance("Campaign throughput", "campaign")
+    generated = tables.campaign_tables(data).split("\n\n")
+    for line in (generated[1] + "\n" + generated[2]).splitlines():
+        assert f"\n{line}\n" in text, line
     study = data["study_seconds"]
-    assert data["study_environments"] == 1000
-    assert f"\n| seconds | {study['vm']:.1f} | {study['compiled']:.1f} |\n" in text
+    assert data["study_environments"] == 1000 and all(len(runs) == 2 for runs in data["study_runs"].values())
     assert "\n| backend | configuration | seconds | runs / s | runs / s per core | speed-up |\n" in text
-    assert ("under 45 s on 2 cores, is **not met**" in text) == (study["compiled"] >= 45.0)
-    assert f"{study['compiled']:.1f} s, against {study['vm']:.1f} s" in text
+    assert (f"`python benchmarks/campaign.py --runs {data['runs']} --repeats {data['repeats']} --study 1000 "
+            f"--out results/campaign.json`" in prose and f"the same {data['runs']} environments" in prose
+            and f"Medians of {data['repeats']}" in prose)
+    verdict = "is **not met**" if study["compiled"] >= 45.0 else "is met"
+    assert f"Issue 16's target for the study, under 45 s on 2 cores, {verdict} on this machine" in prose
+    assert (f"{study['compiled']:.1f} s, against {study['vm']:.1f} s" in prose
+            and f"{data['study_speedup']:.2f}× faster" in prose)
 
 
 def test_where_each_rule_lives_names_code_that_exists():

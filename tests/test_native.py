@@ -4,7 +4,6 @@ where no compiler works (issue 16)."""
 
 from __future__ import annotations
 
-import shutil
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ from hybrid import native
 from hybrid.compile import compiled
 from models import bouncing_ball, thermostat
 
-needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler on this machine")
+needs_cc = pytest.mark.cc
 
 
 @needs_cc

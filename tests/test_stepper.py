@@ -9,7 +9,6 @@ closed forms, the options and budgets of the scipy path, failures, and the fallb
 from __future__ import annotations
 
 import math
-import shutil
 import warnings
 
 import numpy as np
@@ -22,7 +21,7 @@ from models import bouncing_ball, thermostat
 
 # (tests/conftest.py makes the fallback's warning an error: a run that fell back to scipy would pass
 # every comparison here)
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler on this machine")
+pytestmark = pytest.mark.cc
 
 
 def decay(rate: float = 1.0) -> hybrid.Automaton:
@@ -48,7 +47,7 @@ def test_the_steps_are_scipys_rk45_steps():
     capped = hybrid.simulate(model, 1.0, backend="compiled", first_step=1e-3, max_step=0.01)
     reference = hybrid.simulate(model, 1.0, method="RK45", first_step=1e-3, max_step=0.01)
     assert np.diff(capped.t).max() <= 0.01 + 1e-15 and capped.t[1] == pytest.approx(1e-3, rel=1e-12)
-    assert np.allclose(capped.t, reference.t, rtol=1e-12)
+    assert np.allclose(capped.t, reference.t, rtol=1e-12, atol=0)
 
 
 def test_rejected_steps_follow_scipys_rules():
@@ -71,7 +70,7 @@ def test_a_steep_front_shrinks_steps_as_scipy_does():
                              {"mode": "m", "state": {"x": 0.0}})
     reference = hybrid.simulate(front, 2.0, method="RK45", rtol=1e-8, atol=1e-8)
     compiled = hybrid.simulate(front, 2.0, backend="compiled", rtol=1e-8, atol=1e-8)
-    assert compiled.stats["nfev"] == reference.stats["nfev"] and np.allclose(compiled.t, reference.t, rtol=1e-9)
+    assert compiled.stats["nfev"] == reference.stats["nfev"] and np.allclose(compiled.t, reference.t, rtol=1e-9, atol=0)
     # log(cosh(a)) = |a| + log1p(exp(-2 |a|)) - log 2, without overflow
     def log_cosh(a):
         return np.abs(a) + np.log1p(np.exp(-2 * np.abs(a))) - math.log(2.0)
@@ -103,7 +102,12 @@ def test_bouncing_ball_and_thermostat_on_their_closed_forms():
 
 
 def test_method_default_and_refusal():
-    assert hybrid.simulate(decay(), 1.0, backend="compiled", method="RK45").termination == "t_final"
+    from hybrid.run import default_method
+
+    # without a method the compiled stepper is RK45's, with one it must be RK45
+    default, explicit = (hybrid.simulate(decay(), 1.0, backend="compiled", **options) for options in ({}, {"method": "RK45"}))
+    assert default.termination == "t_final" and default.t.tolist() == explicit.t.tolist()
+    assert (default_method("compiled"), default_method("vm"), default_method("c")) == ("RK45", "LSODA", "LSODA")
     with pytest.raises(hybrid.ModelError, match="backend='compiled' steps with Dormand-Prince.*LSODA"):
         hybrid.simulate(decay(), 1.0, backend="compiled", method="LSODA")
     with pytest.raises(hybrid.ModelError, match="backend must be"):
@@ -212,7 +216,8 @@ def test_a_tolerance_below_100_eps_is_raised_as_scipy_raises_it():
         compiled = hybrid.simulate(decay(), 5.0, backend="compiled", rtol=0.0, atol=1e-12)
     with pytest.warns(UserWarning, match="rtol.* is too small"):
         reference = hybrid.simulate(decay(), 5.0, method="RK45", rtol=0.0, atol=1e-12)
-    assert compiled.stats["steps"] == reference.stats["steps"] and np.allclose(compiled.t, reference.t, rtol=1e-12)
+    assert compiled.stats["steps"] == reference.stats["steps"] and np.allclose(compiled.t, reference.t, rtol=1e-12,
+                                                                                  atol=0)
 
 
 def test_budgets_and_failures_name_the_problem():
@@ -220,7 +225,8 @@ def test_budgets_and_failures_name_the_problem():
         hybrid.simulate(decay(), 10.0, backend="compiled", max_steps=5, max_step=0.1)
     blowup = hybrid.Automaton("blowup", ["x"], {}, [hybrid.Mode("m", {"x": "x**2"})], [],
                               {"mode": "m", "state": {"x": 1.0}})
-    with pytest.raises(SimulationError, match="solver failed|solver crawls|not finite") as info:
+    # scipy's RK45 fails there with the same message (its step would be below the spacing of floats)
+    with pytest.raises(SimulationError, match="solver failed in mode 'm': Required step size is less than") as info:
         hybrid.simulate(blowup, 2.0, backend="compiled")
     assert info.value.t < 1.0 + 1e-6 and info.value.trajectory is not None
     stiff = hybrid.Automaton("stiff", ["x"], {}, [hybrid.Mode("m", {"x": "-1e10*(x - cos(t))"})], [],
@@ -230,7 +236,7 @@ def test_budgets_and_failures_name_the_problem():
             hybrid.simulate(stiff, 1.0, **options)
     root = hybrid.Automaton("root", ["x"], {}, [hybrid.Mode("m", {"x": "-sqrt(x)"})],
                             [hybrid.Transition("m", "m", "x <= -1")], {"mode": "m", "state": {"x": 1.0}})
-    with pytest.raises(SimulationError, match="not finite|solver failed"):
+    with pytest.raises(SimulationError, match="solver failed in mode 'm': Required step size is less than"):
         hybrid.simulate(root, 5.0, backend="compiled")
 
 

@@ -34,13 +34,13 @@ before the exact boundary: ``guard_tol``; and the state at a jump lies within
 from __future__ import annotations
 
 import math
-import os
 import shutil
 
 import numpy as np
 import pytest
 
 import hybrid
+from hybrid import native
 
 #: scipy's six steppers, and the compiled path (``backend="compiled"``: Dormand-Prince 5(4) in C, issue 16).
 METHODS = ["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA", "compiled"]
@@ -51,8 +51,8 @@ def solver(method: str) -> dict:
     compiled one is skipped on a machine without a C compiler)."""
     if method != "compiled":
         return {"method": method}
-    if shutil.which(os.environ.get("CC") or "cc") is None:
-        pytest.skip("no C compiler on this machine")
+    if shutil.which(native.compiler()) is None:
+        pytest.skip(f"no C compiler ('{native.compiler()}') on this machine")
     return {"backend": "compiled"}
 RTOL, ATOL = 1e-10, 1e-12
 EPS = float(np.finfo(float).eps)
