@@ -163,24 +163,30 @@ class _Kinds:
             ca.logic_and(off_value <= 0.1 * (ca.fabs(d) + ca.fabs(e)) + floor,
                          off_rate <= 0.1 * (ca.fabs(C) + ca.fabs(D)) + floor),
             ca.fabs(curve_a - curve_b) <= 0.1 * (ca.fabs(curve_a) + ca.fabs(curve_b)) + floor)
-        side = ca.sign(d)
+        side, side_e = ca.sign(d), ca.sign(e)
         # How far the relation may be from the parabola of the nearer end: what the ends show
         # of the mismatch, growing linearly from none at that end (the relation's own value
         # there) to all of it in the middle of the step.  Each parabola covers its half; a
         # uniform cushion over the whole step would leave unproved every step that starts on a
         # boundary (the first step after a jump), however fast it moves away.
         cushion = 0.5 * ca.fabs(curve_b - curve_a) + off_value + off_rate + floor + self.band * tol
-        lowest = ca.fmin(_parabola_low(side * d, 0.5 * (side * C - 2.0 * cushion), 0.25 * side * curve_a),
-                         _parabola_low(side * e, 0.5 * (-side * D - 2.0 * cushion), 0.25 * side * curve_b))
-        cannot = ca.logic_or(far, ca.logic_and(ca.logic_and(same, one_parabola), lowest > 0.0))
+        # The lowest the relation may come, on the side of each end, over that end's half.
+        low_a = _parabola_low(side * d, 0.5 * (side * C - 2.0 * cushion), 0.25 * side * curve_a)
+        low_b = _parabola_low(side_e * e, 0.5 * (-side_e * D - 2.0 * cushion), 0.25 * side_e * curve_b)
+        cannot = ca.logic_or(far, ca.logic_and(ca.logic_and(same, one_parabola), ca.fmin(low_a, low_b) > 0.0))
         # Crosses exactly once: an inequality whose ends are those of one parabola on either
-        # side of its boundary, moving towards the far side at both ends faster than the
-        # mismatch could turn it (a parabola with ends of opposite signs has one root between
-        # them; monotone, the relation near it has one too).
-        towards = ca.sign(e - d)
-        once = ca.logic_and(ca.logic_and(one_parabola, ca.sign(d) * ca.sign(e) < 0),
-                            ca.logic_and(ca.logic_and(ca.sign(C) == towards, ca.sign(D) == towards),
-                                         ca.fmin(ca.fabs(C), ca.fabs(D)) > 4.0 * cushion))
+        # side of its boundary, moving towards the far side faster than the mismatch could
+        # turn it (a parabola with ends of opposite signs has one root between them; monotone,
+        # the relation near it has one too): over the whole step, at both ends; or within one
+        # half (:func:`_crosses_half`), while over the other half the relation stays on its
+        # end's side, as `cannot` proves it (a ball's flight over the top of its bounce and down
+        # through the floor, within one step).
+        whole = ca.logic_and(ca.logic_and(ca.sign(C) == side_e, ca.sign(D) == side_e),
+                             ca.fmin(ca.fabs(C), ca.fabs(D)) > 4.0 * cushion)
+        first = ca.logic_and(_crosses_half(side * d, side * C, side * curve_a, cushion), low_b > 0.0)
+        second = ca.logic_and(_crosses_half(side_e * e, -side_e * D, side_e * curve_b, cushion), low_a > 0.0)
+        once = ca.logic_and(ca.logic_and(one_parabola, side * side_e < 0),
+                            ca.logic_or(whole, ca.logic_or(first, second)))
         once = ca.logic_and(once, self.le + self.lt)
         _, _, mismatch, size = self._cubic_curvature(d, e, C, D, curve_a, curve_b)
         return changed, cannot, mismatch <= 0.1 * size + floor, once
@@ -223,6 +229,21 @@ def _parabola_low(p0, p1, p2):
     inside = ca.logic_and(ca.logic_and(p2 > 0, vertex > 0), vertex < 1)
     low = ca.fmin(p0, end)
     return ca.if_else(inside, ca.fmin(low, p0 - 0.5 * p1 * p1 / safe), low)
+
+
+def _crosses_half(value, rate, curve, cushion):
+    """Over the half of a step next to one of its ends, the parabola of that end (``value``
+    > 0 there, ``rate`` and ``curve`` in units of the step, all towards the middle and with the
+    end's side positive) comes down through the boundary once, as the relation near it does:
+    it is steep (its rate below minus four cushions) at the middle, and until it becomes steep
+    it stays above the cushion, which grows from nothing at the end as in ``reach``: that
+    parabola less the cushion is concave there, so its ends bound it (elementwise)."""
+    steep = 4.0 * cushion
+    # where the rate, linear along the half, reaches -steep (0: already at the end)
+    turning = ca.if_else(curve < 0.0, curve, -1.0)
+    w = ca.fmax(0.0, (rate + steep) / -turning)
+    lowest = value + rate * w + 0.5 * curve * w * w - 2.0 * cushion * w
+    return ca.logic_and(ca.logic_and(rate + 0.5 * curve < -steep, value > 0.0), lowest > 0.0)
 
 
 def tolerance(t: ca.SX, rate: ca.SX, scale: ca.SX, event_tol: ca.SX) -> ca.SX:

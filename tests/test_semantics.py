@@ -204,7 +204,8 @@ def test_only_the_steps_holding_a_jump_are_looked_at(method):
     after each impact, which starts on the invariant's and the guard's boundary and moves
     away from it (its relations are parabolas in t): one flagged step per jump, the fewest
     there can be, and no refinement.  A flagged step whose moving relations each cross once
-    (the ball falling through the floor) is located without a scan.  With a uniform cushion over the whole step the ball took two
+    (the ball falling through the floor, also over the top of its bounce first) is located without
+    a scan: every one of the ball's.  With a uniform cushion over the whole step the ball took two
     scans per bounce."""
     ball = bouncing_ball.build(e=0.8, height=bouncing_ball.hybrid_height(1.0))
 
@@ -215,7 +216,7 @@ def test_only_the_steps_holding_a_jump_are_looked_at(method):
 
     traj = hybrid.simulate(ball, 100.0, method=method, rtol=1e-9, atol=1e-12, max_jumps=40)
     np.testing.assert_allclose([jp.t for jp in traj.jumps], bouncing_ball.impact_times(ball, 40), rtol=0, atol=1e-7)
-    assert looked_at(traj) == 40 and traj.stats["direct_steps"] >= 8, traj.stats
+    assert looked_at(traj) == traj.stats["direct_steps"] == 40, traj.stats
     # default tolerances: the Zeno monitor ends the run after the resolvable impacts
     traj = hybrid.simulate(ball, 100.0, method=method)
     assert len(traj.jumps) >= 15 and traj.termination == "zeno"
@@ -223,6 +224,61 @@ def test_only_the_steps_holding_a_jump_are_looked_at(method):
     therm = thermostat.build()
     traj = hybrid.simulate(therm, 1000.0, method=method)
     assert looked_at(traj) == len(traj.jumps) == 247, traj.stats
+
+
+def _direct(start, end):
+    """``direct`` of the whole per-step test (hybrid.crossing.step_flagged) on a step from t = 0
+    to t = 1 of a mode whose one relation is the guard ``x <= 0``, given (value, rate, curvature)
+    of x at both ends."""
+    model = automaton(["x"], [Mode("m", {"x": "1"})], [Transition("m", "m", "x <= 0", {"x": "1"})], x=1.0)
+    flagged = compiled(model).step_flagged("m")
+    tols = [64 * EPS, 1e-9, 1e-12]
+
+    def reduced(t, value, rate, curve):  # [g; r; c; s; truth], the truth with its tolerance
+        tol = tols[0] * (abs(value) + abs(rate) * abs(t))
+        return [value, rate, curve, abs(value), float(value <= tol)]
+
+    prev = [0.0, *tols, *reduced(0.0, *start)]
+    out = np.asarray(flagged(prev, reduced(1.0, *end), [1.0, end[0]])).ravel()
+    assert out[0] == 1.0  # the guard may hold: the step is looked at
+    return bool(out[1])
+
+
+def _parabola(value, rate, curve, s):
+    return (value + rate * s + 0.5 * curve * s * s, rate + curve * s, curve)
+
+
+@pytest.mark.parametrize("start, curve", [
+    ((0.1, 1.0), -3.0),      # over the top in the first half, down through 0 in the second (s = 0.75)
+    ((0.02, 0.2), -4.0),     # over the top and down through 0, both in the first half (s = 0.16)
+    ((-0.9, 3.0), -3.0),     # up through 0 in the first half (s = 0.37), over the top in the second
+    ((0.3, -1.35), 2.0),     # down through 0 (s = 0.28), back up in the second half, staying below
+    ((0.5, -1.0), 0.1),      # down through 0, nearly straight: the whole step's test
+])
+def test_a_step_with_one_crossing_is_located_without_a_scan(start, curve):
+    """A relation whose ends are those of one parabola, on either side of the boundary, crosses
+    it once, wherever the top of the parabola is: hybrid.crossing's ``once`` (the ball's flight
+    over the top of a bounce and through the floor, in one step).  Before, only a parabola
+    moving towards the boundary at both ends was, and the ball scanned 31 of its 40 steps."""
+    value, rate = start
+    assert _direct(_parabola(value, rate, curve, 0.0), _parabola(value, rate, curve, 1.0))
+
+
+@pytest.mark.parametrize("start, curve, mismatch", [
+    ((0.1, 1.0), -3.0, -0.3),  # a shallow crossing (rate -0.5 in the middle) against a cushion of 0.15
+    ((0.02, 0.2), -4.0, 0.2),  # the top (0.025) within the cushion of the boundary
+    ((0.3, -1.35), 2.0, 0.2),  # the bottom (-0.16) with the end's parabola coming back within the cushion
+    ((0.3, -1.35), 2.0, -0.2),
+    ((0.336, 0.5), -5.0, 0.2),  # through 0 just before the middle (s = 0.48), within the cushion there
+])
+def test_a_step_that_may_cross_more_than_once_is_scanned(start, curve, mismatch):
+    """The same steps with the end's curvature off by ``mismatch`` (still one parabola to 10 %):
+    the cushion, half the mismatch, grows with it, and where the relation could stay near its
+    boundary within it (a shallow crossing, a top or a bottom near the boundary) and so cross
+    it again, the step is scanned."""
+    value, rate = start
+    end = _parabola(value, rate, curve, 1.0)
+    assert not _direct(_parabola(value, rate, curve, 0.0), (end[0], end[1], curve + mismatch))
 
 
 @pytest.mark.parametrize("method", METHODS)
