@@ -308,7 +308,8 @@ class Run(Flows, CompiledFlow, RecordedEvents):
                                 termination=termination, message=message,
                                 zeno_time=None if zeno_time is None else sign * zeno_time, segments=segments,
                                 outputs_fn=outputs_fn, automaton_name=automaton.name, stats=dict(self.counts),
-                                events=events, inputs=self.schedule.signals if self.schedule is not None else None)
+                                events=events, inputs=self.schedule.signals if self.schedule is not None else None,
+                                input_side=self.schedule.side if self.schedule is not None else "right")
 
     # ----------------------------------------------------------------- run
     def run(self) -> HybridTrajectory:

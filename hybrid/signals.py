@@ -127,11 +127,20 @@ class Signal:
         starts = np.concatenate([[t[0]], t])
         return breaks, values, np.concatenate([[0.0], slopes, [0.0]]), starts
 
-    def __call__(self, t: float | np.ndarray) -> np.ndarray:
-        """The signal's value(s) at time(s) ``t``."""
+    def __call__(self, t: float | np.ndarray, side: str = "right") -> np.ndarray:
+        """The signal's value(s) at time(s) ``t``; at a break, the piece that begins there
+        (``side="right"``: a signal is right-continuous, as a forward run reads it) or the one
+        that ends there (``"left"``: what a backward run reads, arriving from later times).
+
+        >>> step = Signal([0.0, 1.0], [0.5, 2.0])
+        >>> float(step(1.0)), float(step(1.0, side="left"))
+        (2.0, 0.5)
+        """
+        if side not in ("right", "left"):
+            raise ValueError(f"Signal: side must be 'right' or 'left', not {side!r}")
         t = np.asarray(t, dtype=float)
         breaks, values, slopes, starts = self.pieces()
-        k = np.searchsorted(breaks, t, side="right") - 1
+        k = np.searchsorted(breaks, t, side=side) - 1
         return values[k] + slopes[k] * (t - starts[k])
 
     def bounds(self) -> tuple[float, float]:
@@ -169,6 +178,8 @@ class InputSchedule:
                              f"(inputs: {', '.join(ranges) or 'none'})")
         self.names = list(ranges)
         self.sign = sign
+        #: Which piece holds at a break (Signal.__call__): the one the run goes on with.
+        self.side = "right" if sign > 0 else "left"
         self.signals: dict[str, Signal] = {}
         self.pieces = []
         for name, (low, high) in ranges.items():
@@ -194,10 +205,6 @@ class InputSchedule:
         ``slots`` (3 per input).  Backward runs take the piece just before t = -tau."""
         t = self.sign * tau
         for k, (breaks, values, slopes, starts) in enumerate(self.pieces):
-            side = "right" if self.sign > 0 else "left"
-            piece = int(np.searchsorted(breaks, t, side=side)) - 1
+            piece = int(np.searchsorted(breaks, t, side=self.side)) - 1
             piece = min(max(piece, 0), len(values) - 1)
             slots[3 * k:3 * k + 3] = values[piece], slopes[piece], starts[piece]
-
-    def values_at(self, times: np.ndarray) -> dict[str, np.ndarray]:
-        return {name: signal(times) for name, signal in self.signals.items()}

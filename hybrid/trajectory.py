@@ -67,7 +67,8 @@ class HybridTrajectory:
 
     def __init__(self, *, t, j, mode, x, state_names, jumps, termination, message,
                  zeno_time=None, segments=None, outputs_fn=None, outputs=None, automaton_name="",
-                 stats=None, events=None, discrete=(), output_names=None, inputs=None) -> None:
+                 stats=None, events=None, discrete=(), output_names=None, inputs=None,
+                 input_side: str = "right") -> None:
         self.t = np.asarray(t, dtype=float)
         self.j = np.asarray(j, dtype=int)
         self.mode = np.asarray(mode, dtype=str)
@@ -88,12 +89,16 @@ class HybridTrajectory:
         self._output_names = list(output_names) if output_names is not None else list(self._outputs)
         #: The signals that drove the automaton's inputs (name -> hybrid.Signal).
         self.inputs = dict(inputs or {})
+        # at a break, the piece the run went on with: "left" in a backward run (Signal.__call__)
+        self._input_side = input_side
 
     def input(self, name: str) -> np.ndarray:
-        """The value of input ``name`` at every sample (its signal at ``t``)."""
+        """The value of input ``name`` at every sample (its signal at ``t``; at a break, the value
+        the run went on with: the next piece's, in the direction of integration, as the outputs
+        and the guards read it)."""
         if name not in self.inputs:
             raise KeyError(f"'{self.automaton_name}' has no input '{name}' (inputs: {', '.join(self.inputs) or 'none'})")
-        return np.asarray(self.inputs[name](self.t), dtype=float)
+        return np.asarray(self.inputs[name](self.t, side=self._input_side), dtype=float)
 
     @property
     def output_names(self) -> list[str]:

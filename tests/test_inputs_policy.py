@@ -77,6 +77,28 @@ def test_a_backward_run_retraces_a_held_input():
     assert 0.0 in back.t and 0.5 in back.t and 1.0 in back.t  # the pieces' ends, met backward
 
 
+@pytest.mark.parametrize("backend", ["vm", "compiled"])
+def test_at_a_break_the_input_is_the_one_the_run_goes_on_with(backend):
+    """At a held input's step a run goes on with the next piece in its direction: forward the
+    one beginning there, backward the one ending there (hybrid.signals.InputSchedule.load).
+    ``traj.input`` reads the signal the same way, as the outputs do; it used to read every run
+    forward, so at the step of a backward run it gave the piece the run had just left, and the
+    output that reads the input disagreed with it (found reviewing issue 16's leftovers)."""
+    signal = Signal([0.0, 1.0], [0.5, 2.0])
+    forward = hybrid.simulate(tank(), 1.2, inputs={"u": signal}, backend=backend)
+    back = hybrid.simulate(tank(), (1.2, 0.0), x0={"h": 0.9}, inputs={"u": signal}, backend=backend)
+    for traj, at_the_step in ((forward, 2.0), (back, 0.5)):
+        at = np.flatnonzero(traj.t == 1.0)
+        assert len(at) == 1 and traj.input("u")[at[0]] == at_the_step
+        assert np.array_equal(traj.output("twice"), 2 * traj.input("u"))
+        assert traj.to_dict()["inputs"]["u"] == list(traj.input("u"))
+    # past the step, backward: h falls at the rate u = 0.5 from t = 1 on, 0.9 - 2 * 0.2 there
+    assert back.x[np.flatnonzero(back.t == 1.0)[0], 0] == pytest.approx(0.5, abs=1e-12)
+    assert back.x[-1, 0] == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(ValueError, match="side must be 'right' or 'left'"):
+        signal(1.0, side="up")
+
+
 @pytest.mark.parametrize("given, message", [
     ({"u": 3.0}, "input 'u' takes the value 3, outside its range"),
     ({"u": Signal([0.0, 1.0], [0.0, -1.0])}, "outside its range"),
