@@ -53,9 +53,11 @@ class Compiled:
             self.flow[name] = ca.Function(f"flow_{info.number}", [z], [ca.cse(info.flow)])
             # Per relation: value, first and second time derivatives along the flow (Jacobian-
             # vector products), and scale; the tests of hybrid.crossing need all four.
+            affine = []
             if info.relations:
                 along = ca.vertcat(ca.SX(1.0), info.flow)
                 rel = ca.vertcat(*[r.g for r in info.relations])
+                affine = [not nonlinear for nonlinear in ca.which_depends(rel, moving, 2, True)]
                 rate = ca.jtimes(rel, moving, along)
                 curvature = ca.jtimes(rate, moving, along)
                 scale = ca.vertcat(*[r.scale if r.scale is not None else ca.fabs(r.g) for r in info.relations])
@@ -91,7 +93,7 @@ class Compiled:
             self.step_state[name] = ca.Function(f"step_state_{info.number}", [z, tols], [reduced])
             self.condition_sets[name] = crossing.Conditions(info.relations, info.atom_index,
                                                             [tr.guard for tr in info.transitions], info.invariant,
-                                                            info.event_relations)
+                                                            info.event_relations, affine)
             self.step_check[name] = crossing.step_check(self.step_state[name], self.condition_sets[name],
                                                         z.shape[0], n_c)
             self.negated[name] = _negated_pairs(info.relations, z)

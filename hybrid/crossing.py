@@ -74,13 +74,15 @@ class _Kinds:
     handful of vector operations whatever the number of relations (CasADi drops
     the terms a zero mask multiplies)."""
 
-    def __init__(self, kinds: Sequence[str]) -> None:
+    def __init__(self, kinds: Sequence[str], affine: Sequence[bool] | None = None) -> None:
         def mask(kind: str) -> ca.DM:
             return ca.DM([1.0 if k == kind else 0.0 for k in kinds])
 
         self.le, self.lt, self.eq, self.ne = (mask(k) for k in ("le", "lt", "eq", "ne"))
         self.band = self.eq + self.ne
         self.m = len(kinds)
+        # Relations affine in time and the continuous states (hybrid.compile): none unless told
+        self.affine = ca.DM([1.0 if a else 0.0 for a in (affine if affine is not None else [False] * len(kinds))])
 
     def truth(self, g: ca.SX, tol: ca.SX) -> ca.SX:
         return (self.le * (g <= tol) + self.lt * (g < -tol)
@@ -148,8 +150,9 @@ class _Kinds:
         quadratic in t along the flow (the bouncing ball), and an aliasing relation
         would have to match five end conditions by coincidence.  ``resolved``: the
         cubic fit's second derivatives match the relation's (a hint for the scan,
-        hybrid.locate).  ``once``: an inequality that crosses its boundary exactly once
-        within the step (the flip can be located on the whole step, without a scan)."""
+        hybrid.locate).  ``once``: an inequality affine in time and the continuous states
+        (``affine``) that crosses its boundary exactly once within the step (the flip can be
+        located on the whole step, without a scan)."""
         a, b, changed, tol, d, e, C, D, curve_a, curve_b = self._ends(h, t_a, R_a, t_b, R_b, tols[0])
         same, far = self._far(tol, d, e, C, D, curve_a, curve_b)
         floor = 64.0 * EPS * (ca.fabs(d) + ca.fabs(e) + ca.fabs(C) + ca.fabs(D)) + 4.0 * tol \
@@ -187,7 +190,13 @@ class _Kinds:
         second = ca.logic_and(_crosses_half(side_e * e, -side_e * D, side_e * curve_b, cushion), low_a > 0.0)
         once = ca.logic_and(ca.logic_and(one_parabola, side * side_e < 0),
                             ca.logic_or(whole, ca.logic_or(first, second)))
-        once = ca.logic_and(once, self.le + self.lt)
+        # Only for inequalities affine in time and the continuous states: along the step such a
+        # relation is the state's own path, which the solver resolves.  A nonlinear one can have
+        # a feature narrower than the step that vanishes at both ends (a bump of the ground a
+        # ball flies over, which its flow knows nothing of): the ends' data are the same with it
+        # or without, and the step must be scanned (found by a review: the ball hit the floor
+        # behind the bump).
+        once = ca.logic_and(once, (self.le + self.lt) * self.affine)
         _, _, mismatch, size = self._cubic_curvature(d, e, C, D, curve_a, curve_b)
         return changed, cannot, mismatch <= 0.1 * size + floor, once
 
@@ -305,8 +314,8 @@ class Conditions:
     that are record-only events (their crossings matter whatever the guards)."""
 
     def __init__(self, relations: Sequence[Relation], index: Mapping[int, int], guards: Sequence[BoolExpr],
-                 invariant: BoolExpr | None, events: Sequence[int]) -> None:
-        self.kinds = _Kinds([r.kind for r in relations])
+                 invariant: BoolExpr | None, events: Sequence[int], affine: Sequence[bool] | None = None) -> None:
+        self.kinds = _Kinds([r.kind for r in relations], affine)
         self.index, self.guards, self.invariant, self.events = index, list(guards), invariant, list(events)
 
     def status(self, g_a: ca.SX, g_b: ca.SX, tol_a: ca.SX, tol_b: ca.SX, moving: ca.SX) -> ca.SX:

@@ -281,6 +281,65 @@ def test_a_step_that_may_cross_more_than_once_is_scanned(start, curve, mismatch)
     assert not _direct(_parabola(value, rate, curve, 0.0), (end[0], end[1], curve + mismatch))
 
 
+def _first_root(function, t_final: float) -> float:
+    """The first zero of a closed form on [0, t_final], bracketed on a grid of 1e5 points."""
+    from scipy.optimize import brentq
+
+    ts = np.linspace(0.0, t_final, 100_001)
+    values = function(ts)
+    k = int(np.flatnonzero(np.diff(np.sign(values)))[0])
+    return brentq(function, ts[k], ts[k + 1], xtol=1e-15)
+
+
+@pytest.mark.parametrize("start, hill", [
+    ((0.05, 2.0), (0.5, 0.15)),   # thrown up: over the top and into the hill's side, within one step
+    ((0.5, -0.3), (0.3, 0.2)),    # falling: into the hill, before the floor, within one step
+])
+@pytest.mark.parametrize("method, backend, options", [
+    ("RK45", "vm", {}), ("RK45", "compiled", {}), ("RK45", "vm", {"first_step": 1.0}),
+    ("LSODA", "vm", {"first_step": 1.0}), ("LSODA", "vm", {"rtol": 1e-3, "atol": 1e-6}),
+    ("DOP853", "vm", {"max_step": 1.0, "first_step": 0.5}), ("Radau", "vm", {"max_step": 1.0, "first_step": 0.5}),
+])
+def test_a_bump_the_flow_does_not_see_is_not_stepped_over(start, hill, method, backend, options):
+    """A ball moving right over ground with a narrow hill (a Gaussian of x): the solver's steps
+    know nothing of the hill and cover it, the top of the flight and the landing behind it.  At
+    the step's ends the hill is ~1e-6 high, so the ends' data are those of the ball's parabola
+    through the floor; located on the whole step, the ball passed through the hill to the
+    floor behind it.  Only relations affine in time and the states are located without a scan
+    (hybrid.crossing, ``once``); this one is scanned, and the ball hits the hill's side at the
+    closed form's first root.  Found by a review of the half-step test: it broke the thrown
+    case, and the falling case was broken before it."""
+    (z0, v0), (height, centre) = start, hill
+    ground = f"{height}*exp(-((x - {centre})/0.03)**2)"
+    model = automaton(["z", "v", "x"], [Mode("fly", {"z": "v", "v": "-9.81", "x": "1"}),
+                                        Mode("stop", {"z": "0", "v": "0", "x": "0"})],
+                      [Transition("fly", "stop", f"z <= {ground}", label="hit")], z=z0, v=v0, x=0.0)
+    exact = _first_root(lambda t: z0 + v0 * t - 4.905 * t * t - height * np.exp(-((t - centre) / 0.03) ** 2), 1.0)
+    if start == (0.05, 2.0) and options.get("rtol") == 1e-3:
+        bounded = hybrid.simulate(model, 1.0, method=method, backend=backend, max_step=0.1, **options)
+        assert bounded.jumps[0].t == pytest.approx(exact, abs=1e-8)
+        pytest.xfail("a known limit (docs/semantics.md): LSODA's step at rtol 1e-3 is so long that the "
+                     "hill falls between the scan's points, and it is stepped over (max_step bounds it)")
+    traj = hybrid.simulate(model, 1.0, method=method, backend=backend, **options)
+    assert traj.jumps[0].t == pytest.approx(exact, abs=1e-8), (traj.jumps[0].t, exact, traj.stats)
+    assert traj.stats["direct_steps"] == 0, traj.stats
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_polynomial_guard_crossing_three_times_in_a_step_fires_at_the_first(method):
+    """x' = 1 with one step over the whole run (first_step = 1): the guard, a polynomial of
+    degree 7 in x, crosses 0 at 0.1175, 0.3014 and 0.8035, and its ends look like one parabola
+    crossing once; it fires at the first root (review of the half-step test: it fired at the
+    last)."""
+    text = "0.2 + 0.5*x - 4*x**2 + 1000*x**3*(1-x)**3*(x-0.3)"
+    model = automaton(["x"], [Mode("a", {"x": "1"}), Mode("b", {"x": "0"})],
+                      [Transition("a", "b", f"{text} <= 0", label="hit")], x=0.0)
+    exact = _first_root(lambda x: 0.2 + 0.5 * x - 4 * x ** 2 + 1000 * x ** 3 * (1 - x) ** 3 * (x - 0.3), 1.0)
+    for backend in ["vm", "compiled"] if method == "RK45" else ["vm"]:
+        traj = hybrid.simulate(model, 1.0, method=method, first_step=1.0, backend=backend)
+        assert traj.jumps[0].t == pytest.approx(exact, abs=1e-9), (backend, traj.jumps[0].t, exact)
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_the_two_tiers_of_the_step_check_decide_alike(method, monkeypatch):
     """Modes of many relations check each step with the cheap Taylor half first and the whole
