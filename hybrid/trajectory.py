@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from .signals import Signal
+
 
 
 @dataclass(frozen=True)
@@ -224,11 +226,17 @@ class HybridTrajectory:
 
     # ------------------------------------------------------------- files
     def save(self, path: str | Path, outputs: list[str] | None = None) -> None:
-        """Write an ``.npz`` file (arrays plus JSON metadata; no pickle)."""
+        """Write an ``.npz`` file (arrays plus JSON metadata; no pickle): the samples, jumps,
+        events, termination and counts, the discrete states' names, the input signals, and the
+        ``outputs`` named; not the dense output (a loaded run is sampled only)."""
         meta = {"state_names": list(self.state_names), "jumps": [asdict(jp) for jp in self.jumps],
                 "termination": self.termination, "message": self.message, "zeno_time": self.zeno_time,
                 "automaton": self.automaton_name, "stats": self.stats,
-                "events": [asdict(ev) for ev in self.events]}
+                "events": [asdict(ev) for ev in self.events], "discrete": list(self.discrete_names),
+                # the signals themselves (their samples and hold), so that traj.input survives
+                "inputs": {name: {"times": list(signal.times), "values": list(signal.values), "hold": signal.hold}
+                           for name, signal in self.inputs.items()},
+                "input_side": self._input_side}
         arrays = {"t": self.t, "j": self.j, "mode": self.mode, "x": self.x}
         for name in outputs or []:
             arrays[f"output:{name}"] = self.output(name)
@@ -243,7 +251,10 @@ class HybridTrajectory:
                        jumps=[Jump(**jp) for jp in meta["jumps"]], termination=meta["termination"],
                        message=meta["message"], zeno_time=meta["zeno_time"], outputs=outputs,
                        automaton_name=meta.get("automaton", ""), stats=meta.get("stats"),
-                       events=[EventRecord(**ev) for ev in meta.get("events", [])])
+                       events=[EventRecord(**ev) for ev in meta.get("events", [])],
+                       discrete=meta.get("discrete", ()),
+                       inputs={name: Signal(**signal) for name, signal in meta.get("inputs", {}).items()},
+                       input_side=meta.get("input_side", "right"))
 
     def to_dict(self, outputs: list[str] | None = None) -> dict[str, Any]:
         """Plain data for JSON: samples (discrete states as integers), the modes' outputs

@@ -99,6 +99,20 @@ def test_at_a_break_the_input_is_the_one_the_run_goes_on_with(backend):
         signal(1.0, side="up")
 
 
+def test_a_saved_trajectory_keeps_its_inputs(tmp_path):
+    """``save``/``load`` keep the signals (their samples and hold) and the side a backward run
+    reads them from, so that ``traj.input`` and the exports of a loaded run are the run's
+    (they were dropped, and ``traj.input`` raised KeyError after ``load``: found by a review)."""
+    signal = Signal([0.0, 1.0], [0.5, 2.0])
+    for span in (1.2, (1.2, 0.0)):
+        traj = hybrid.simulate(tank(), span, x0={"h": 0.9}, inputs={"u": signal})
+        traj.save(tmp_path / "t.npz", outputs=["twice"])
+        back = hybrid.HybridTrajectory.load(tmp_path / "t.npz")
+        assert back.inputs == {"u": signal}
+        assert np.array_equal(back.input("u"), traj.input("u"))
+        assert back.to_dict(outputs=["twice"]) == traj.to_dict(outputs=["twice"])
+
+
 @pytest.mark.parametrize("given, message", [
     ({"u": 3.0}, "input 'u' takes the value 3, outside its range"),
     ({"u": Signal([0.0, 1.0], [0.0, -1.0])}, "outside its range"),

@@ -369,6 +369,23 @@ def test_save_load_npz(tmp_path):
         back.at(0.5 * (traj.t[5] + traj.t[6]))
 
 
+
+def test_a_loaded_trajectory_keeps_its_discrete_states_integers(tmp_path):
+    """The discrete states' names are saved, so a loaded run's CSV writes them as integers as
+    the run's own does (they were lost on load, and written as floats: found by a review)."""
+    counter = Automaton("counter", ["x"], {}, [Mode("m", {"x": "1"})],
+                        [Transition("m", "m", "x >= 1", reset={"x": "0", "k": "k + 1"})],
+                        {"mode": "m", "state": {"x": 0.0, "k": 0}}, discrete=["k"])
+    traj = hybrid.simulate(counter, 3.5)
+    traj.save(tmp_path / "t.npz")
+    back = hybrid.HybridTrajectory.load(tmp_path / "t.npz")
+    assert back.discrete_names == traj.discrete_names == ("k",)
+    traj.to_csv(tmp_path / "a.csv")
+    back.to_csv(tmp_path / "b.csv")
+    text = (tmp_path / "b.csv").read_text()
+    assert text == (tmp_path / "a.csv").read_text() and ",3\n" in text
+
+
 def test_plot_and_repr(tmp_path):
     import matplotlib
 
