@@ -57,7 +57,7 @@ class Compiled:
             if info.relations:
                 along = ca.vertcat(ca.SX(1.0), info.flow)
                 rel = ca.vertcat(*[r.g for r in info.relations])
-                affine = [not nonlinear for nonlinear in ca.which_depends(rel, moving, 2, True)]
+                affine = crossing.affine(rel, z, moving)
                 rate = ca.jtimes(rel, moving, along)
                 curvature = ca.jtimes(rate, moving, along)
                 scale = ca.vertcat(*[r.scale if r.scale is not None else ca.fabs(r.g) for r in info.relations])

@@ -372,6 +372,29 @@ class Conditions:
         return changed, hidden, uncertified, status
 
 
+#: CasADi operations whose derivative is 0 or undefined where they jump, so that a relation
+#: built with them looks affine to its Hessian's structure while it is not (a floor of x, a
+#: comparison, an if_else between constants: a wall the flow knows nothing of).
+_NON_SMOOTH = {getattr(ca, f"OP_{name}") for name in (
+    "FLOOR", "CEIL", "SIGN", "FABS", "FMIN", "FMAX", "IF_ELSE_ZERO", "LT", "LE", "EQ", "NE", "NOT", "AND", "OR",
+    "FMOD", "COPYSIGN", "REMAINDER") if hasattr(ca, f"OP_{name}")}
+
+
+def affine(relations: ca.SX, z: ca.SX, moving: ca.SX) -> list[bool]:
+    """Per relation (the entries of ``relations``, expressions in ``z``): whether it is affine in
+    ``moving`` (time and the continuous states), with no non-smooth operation anywhere in it
+    (conservative: a floor of a parameter counts too).  Only such a relation is located on a
+    whole step without a scan (``once`` in :meth:`_Kinds.reach`)."""
+    nonlinear = ca.which_depends(relations, moving, 2, True)
+    out = []
+    for k, curved in enumerate(nonlinear):
+        if not curved:
+            graph = ca.Function("relation", [z], [relations[k]])
+            curved = any(graph.instruction_id(i) in _NON_SMOOTH for i in range(graph.n_instructions()))
+        out.append(not curved)
+    return out
+
+
 def split(m: int) -> bool:
     """Whether a mode with m relations checks its steps in two tiers (SPLIT_RELATIONS)."""
     return m > SPLIT_RELATIONS

@@ -7,6 +7,7 @@ would break.
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -323,6 +324,67 @@ def test_a_bump_the_flow_does_not_see_is_not_stepped_over(start, hill, method, b
     traj = hybrid.simulate(model, 1.0, method=method, backend=backend, **options)
     assert traj.jumps[0].t == pytest.approx(exact, abs=1e-8), (traj.jumps[0].t, exact, traj.stats)
     assert traj.stats["direct_steps"] == 0, traj.stats
+
+
+@pytest.mark.parametrize("ground, face", [
+    ("heights[floor(x/0.1)]", 0.1),                     # a block in a terrain table, indexed by the cell
+    ("(0.5 if 0.14 <= x and x <= 0.34 else 0.0)", 0.14),  # a wall written with an if
+    ("0.25*(1 + sign(x - 0.14))", 0.14),                # a step written with sign
+])
+def test_a_wall_of_zero_slope_is_not_stepped_over(ground, face):
+    """Floors, signs and ifs between constants have a derivative of 0 wherever it exists,
+    so the relation ``z <= wall(x)`` looks affine to its Hessian's structure; located on the
+    whole step, the ball thrown over the wall went through it to the floor behind it (found by
+    a review of the affine test).  Relations with a non-smooth operation are scanned
+    (hybrid.crossing.affine): the ball hits the wall's face."""
+    model = automaton(["z", "v", "x"], [Mode("fly", {"z": "v", "v": "-9.81", "x": "1"}),
+                                        Mode("stop", {"z": "0", "v": "0", "x": "0"})],
+                      [Transition("fly", "stop", f"z <= {ground}", label="hit")],
+                      params={"heights": (0.0, 0.5, 0.5) + (0.0,) * 9}, z=0.05, v=2.0, x=0.0)
+    assert compiled(model).condition_sets["fly"].kinds.affine.nonzeros() == [0.0]
+    traj = hybrid.simulate(model, 1.0, method="RK45")
+    assert traj.jumps[0].t == pytest.approx(face, abs=1e-12) and traj.stats["direct_steps"] == 0, traj.stats
+
+
+def _turning_back():
+    """x' = P'(t), P = (1/2 - t)(1 - 100 t^3 (1 - t)^3) expanded: at t = 0 and t = 1 the value,
+    rate and curvature of a line, yet three crossings of 0 in between; DOP853 (order 8) integrates
+    the degree-7 path exactly in one step at loose tolerances (found by a review)."""
+    model = automaton(["x"], [Mode("a", {"x": "-1 - 150*t**2 + 1000*t**3 - 2250*t**4 + 2100*t**5 - 700*t**6"}),
+                              Mode("b", {"x": "0"})], [Transition("a", "b", "x <= 0", label="hit")], x=0.5)
+    exact = _first_root(lambda t: (0.5 - t) * (1 - 100 * t ** 3 * (1 - t) ** 3), 1.0)
+    return model, exact, dict(method="DOP853", first_step=1.0, rtol=1e-3, atol=0.05)
+
+
+def test_a_state_turning_back_within_a_step_is_found_with_a_bounded_step():
+    """What the direct location of an affine relation can miss (the test below), max_step finds."""
+    model, exact, options = _turning_back()
+    assert hybrid.simulate(model, 1.2, max_step=0.1, **options).jumps[0].t == pytest.approx(exact, abs=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason="a known limit (docs/semantics.md, what a step can hide): an affine "
+                   "relation is located on a step from its ends' data, as solve_ivp's events are from a sign "
+                   "change, and this one long step is located at the third crossing, 0.6859, not the first")
+def test_a_state_turning_back_within_one_long_step():
+    model, exact, options = _turning_back()
+    assert hybrid.simulate(model, 1.2, **options).jumps[0].t == pytest.approx(exact, abs=1e-9)
+
+
+def test_affine_relations_are_told_from_the_others():
+    """hybrid.crossing.affine on the kinds of relation a model writes: affine in time and the
+    continuous states (parameters and discrete states are constants of the flow, inputs enter as
+    value + slope (t - start)) and nothing non-smooth in them."""
+    from hybrid import crossing
+
+    z = ca.SX.sym("z", 6)
+    t, x, v, p, k = z[0], z[1], z[2], z[3], z[4]
+    moving = z[:3]
+    cases = {"x": x, "x - p": x - p, "p*x + 2*v - t": p * x + 2 * v - t, "k*x": k * x,
+             "x*v": x * v, "exp(x)": ca.exp(x), "t*t": t * t, "fabs(x)": ca.fabs(x), "fmin(x, v)": ca.fmin(x, v),
+             "floor(x)": ca.floor(x), "x >= p": x >= p, "if_else(x > 0, 1, 0)": ca.if_else(x > 0, 1.0, 0.0),
+             "sign(p)*x": ca.sign(p) * x}
+    found = dict(zip(cases, crossing.affine(ca.vertcat(*cases.values()), z, moving)))
+    assert found == {name: name in ("x", "x - p", "p*x + 2*v - t", "k*x") for name in cases}
 
 
 @pytest.mark.parametrize("method", METHODS)
