@@ -385,13 +385,22 @@ def affine(relations: ca.SX, z: ca.SX, moving: ca.SX) -> list[bool]:
     ``moving`` (time and the continuous states), with no non-smooth operation anywhere in it
     (conservative: a floor of a parameter counts too).  Only such a relation is located on a
     whole step without a scan (``once`` in :meth:`_Kinds.reach`)."""
-    nonlinear = ca.which_depends(relations, moving, 2, True)
-    out = []
-    for k, curved in enumerate(nonlinear):
-        if not curved:
-            graph = ca.Function("relation", [z], [relations[k]])
-            curved = any(graph.instruction_id(i) in _NON_SMOOTH for i in range(graph.n_instructions()))
-        out.append(not curved)
+    out = [not curved for curved in ca.which_depends(relations, moving, 2, True)]
+    candidates = [k for k, straight in enumerate(out) if straight]
+    if candidates:
+        # One pass over the candidates' instructions, marking every value a non-smooth
+        # operation reaches (CasADi reuses work registers: each assignment sets the mark anew).
+        graph = ca.Function("relations", [z], [ca.densify(ca.vertcat(*[relations[k] for k in candidates]))])
+        marked: dict[int, bool] = {}
+        for i in range(graph.n_instructions()):
+            op, inputs, outputs = graph.instruction_id(i), graph.instruction_input(i), graph.instruction_output(i)
+            if op == ca.OP_OUTPUT:
+                if marked[inputs[0]]:
+                    out[candidates[outputs[1]]] = False
+            elif op in (ca.OP_INPUT, ca.OP_CONST):
+                marked[outputs[0]] = False
+            else:
+                marked[outputs[0]] = op in _NON_SMOOTH or any(marked[w] for w in inputs)
     return out
 
 
