@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .errors import ModelError
 from .signals import Signal
 
 
@@ -244,17 +246,60 @@ class HybridTrajectory:
 
     @classmethod
     def load(cls, path: str | Path) -> "HybridTrajectory":
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            outputs = {k.split(":", 1)[1]: data[k] for k in data.files if k.startswith("output:")}
-            return cls(t=data["t"], j=data["j"], mode=data["mode"], x=data["x"], state_names=meta["state_names"],
-                       jumps=[Jump(**jp) for jp in meta["jumps"]], termination=meta["termination"],
-                       message=meta["message"], zeno_time=meta["zeno_time"], outputs=outputs,
-                       automaton_name=meta.get("automaton", ""), stats=meta.get("stats"),
-                       events=[EventRecord(**ev) for ev in meta.get("events", [])],
-                       discrete=meta.get("discrete", ()),
-                       inputs={name: Signal(**signal) for name, signal in meta.get("inputs", {}).items()},
-                       input_side=meta.get("input_side", "right"))
+        """Read a file written by :meth:`save`; a malformed one is a ModelError naming the file
+        and the field (nothing in it is executed: JSON metadata and arrays, no pickle)."""
+        where = f"trajectory file '{path}'"
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in data.files}
+            meta = json.loads(str(arrays["meta"]))
+        except KeyError:
+            raise ModelError(f"{where}: no 'meta' entry (not a file written by HybridTrajectory.save)") from None
+        except (OSError, ValueError, zipfile.BadZipFile) as exc:
+            raise ModelError(f"{where}: not a file written by HybridTrajectory.save ({exc})") from None
+        if not isinstance(meta, dict):
+            raise ModelError(f"{where}: its metadata is not an object")
+
+        def field(key: str, kind: type | tuple, default: Any = None) -> Any:
+            value = meta.get(key, default)
+            if not isinstance(value, kind):
+                raise ModelError(f"{where}: '{key}' must be {getattr(kind, '__name__', kind)}, got {value!r:.80}")
+            return value
+
+        def records(key: str, make) -> list:
+            out = []
+            for k, item in enumerate(field(key, list, [])):
+                try:
+                    out.append(make(**item))
+                except (TypeError, ValueError) as exc:
+                    raise ModelError(f"{where}: '{key}'[{k}] is malformed ({exc})") from None
+            return out
+
+        missing = [name for name in ("t", "j", "mode", "x") if name not in arrays]
+        if missing:
+            raise ModelError(f"{where}: missing array(s) {', '.join(missing)}")
+        state_names = field("state_names", list)
+        discrete = field("discrete", list, [])
+        if not all(isinstance(n, str) for n in state_names + discrete) or not set(discrete) <= set(state_names):
+            raise ModelError(f"{where}: 'state_names' and 'discrete' must be names, the discrete ones among the states")
+        inputs = {}
+        for name, signal in field("inputs", dict, {}).items():
+            try:
+                inputs[name] = Signal(**signal)
+            except (TypeError, ValueError) as exc:  # ModelError is a ValueError
+                raise ModelError(f"{where}: input '{name}' is malformed ({exc})") from None
+        side = field("input_side", str, "right")
+        if side not in ("right", "left"):
+            raise ModelError(f"{where}: 'input_side' must be 'right' or 'left', got {side!r:.80}")
+        outputs = {k.split(":", 1)[1]: v for k, v in arrays.items() if k.startswith("output:")}
+        told = dict(jumps=records("jumps", Jump), termination=field("termination", str), message=field("message", str),
+                    zeno_time=field("zeno_time", (int, float, type(None))), automaton_name=field("automaton", str, ""),
+                    stats=field("stats", dict, {}), events=records("events", EventRecord))
+        try:
+            return cls(t=arrays["t"], j=arrays["j"], mode=arrays["mode"], x=arrays["x"], state_names=state_names,
+                       outputs=outputs, discrete=discrete, inputs=inputs, input_side=side, **told)
+        except (TypeError, ValueError) as exc:
+            raise ModelError(f"{where}: its arrays do not fit its states ({exc})") from None
 
     def to_dict(self, outputs: list[str] | None = None) -> dict[str, Any]:
         """Plain data for JSON: samples (discrete states as integers), the modes' outputs

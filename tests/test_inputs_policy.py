@@ -11,6 +11,7 @@ whenever its guard holds, and must before the invariant is left).
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -111,6 +112,39 @@ def test_a_saved_trajectory_keeps_its_inputs(tmp_path):
         assert back.inputs == {"u": signal}
         assert np.array_equal(back.input("u"), traj.input("u"))
         assert back.to_dict(outputs=["twice"]) == traj.to_dict(outputs=["twice"])
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"inputs": []}, "'inputs' must be dict"),
+    ({"inputs": {"u": 3}}, "input 'u' is malformed"),
+    ({"inputs": {"u": {"times": [0.0]}}}, "input 'u' is malformed"),
+    ({"inputs": {"u": {"times": "abc", "values": [1.0]}}}, "input 'u' is malformed"),
+    ({"inputs": {"u": {"times": [1.0, 0.0], "values": [1.0, 2.0]}}}, "times must increase"),
+    ({"discrete": 5}, "'discrete' must be list"),
+    ({"discrete": "h"}, "'discrete' must be list"),
+    ({"discrete": ["k"]}, "the discrete ones among the states"),
+    ({"input_side": "up"}, "'input_side' must be 'right' or 'left'"),
+    ({"jumps": [{"t": 1.0}]}, "'jumps'[0] is malformed"),
+    ({"state_names": ["h", "k"]}, "its arrays do not fit its states"),
+    (None, "not a file written by HybridTrajectory.save"),
+])
+def test_a_malformed_trajectory_file_is_named(tmp_path, change, message):
+    """A trajectory file is data: every malformed field is a ModelError naming the file and the
+    field, not a TypeError from deep inside (found by the review of save/load)."""
+    import json
+
+    traj = hybrid.simulate(tank(), 1.2, inputs={"u": Signal([0.0, 1.0], [0.5, 2.0])})
+    path = tmp_path / "t.npz"
+    traj.save(path)
+    if change is None:
+        path.write_text("not an archive")
+    else:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+        meta = {**json.loads(str(arrays.pop("meta"))), **change}
+        np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
+    with pytest.raises(hybrid.ModelError, match=re.escape(f"trajectory file '{path}'") + ".*" + re.escape(message)):
+        hybrid.HybridTrajectory.load(path)
 
 
 @pytest.mark.parametrize("given, message", [
