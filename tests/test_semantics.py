@@ -346,6 +346,31 @@ def test_a_wall_of_zero_slope_is_not_stepped_over(ground, face):
     assert traj.jumps[0].t == pytest.approx(face, abs=1e-12) and traj.stats["direct_steps"] == 0, traj.stats
 
 
+def _over_the_hill():
+    """A ball thrown into a 1.2 m hill (a Gaussian of x) and out of it within one solver step,
+    above the floor at both of the step's ends: the guard holds from 0.2796 s on."""
+    model = automaton(["z", "v", "x"], [Mode("fly", {"z": "v", "v": "-9.81", "x": "1"}),
+                                        Mode("stop", {"z": "0", "v": "0", "x": "0"})],
+                      [Transition("fly", "stop", "z <= 1.2*exp(-((x - 0.3)/0.03)**2)", label="hit")],
+                      z=0.3, v=3.0, x=0.0)
+    exact = _first_root(lambda t: 0.3 + 3.0 * t - 4.905 * t * t - 1.2 * np.exp(-((t - 0.3) / 0.03) ** 2), 1.0)
+    return model, exact
+
+
+def test_a_hill_within_one_step_is_found_with_a_bounded_step():
+    """What the per-step check can clear (the test below), max_step finds."""
+    model, exact = _over_the_hill()
+    assert hybrid.simulate(model, 1.0, method="RK45", max_step=0.1).jumps[0].t == pytest.approx(exact, abs=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason="a known limit (docs/semantics.md, what a step can hide): the step "
+                   "over the hill ends above the floor at both ends, its ends' data are the ball's parabola, "
+                   "and the per-step check clears it; the ball hits the floor at 0.699 s")
+def test_a_hill_within_one_step():
+    model, exact = _over_the_hill()
+    assert hybrid.simulate(model, 1.0, method="RK45").jumps[0].t == pytest.approx(exact, abs=1e-9)
+
+
 def _turning_back():
     """x' = P'(t), P = (1/2 - t)(1 - 100 t^3 (1 - t)^3) expanded: at t = 0 and t = 1 the value,
     rate and curvature of a line, yet three crossings of 0 in between; DOP853 (order 8) integrates
