@@ -190,8 +190,8 @@ class _Kinds:
         second = ca.logic_and(_crosses_half(side_e * e, -side_e * D, side_e * curve_b, cushion), low_a > 0.0)
         once = ca.logic_and(ca.logic_and(one_parabola, side * side_e < 0),
                             ca.logic_or(whole, ca.logic_or(first, second)))
-        # Only for inequalities affine in time and the continuous states: along the step such a
-        # relation is the state's own path, which the solver resolves.  A nonlinear one can have
+        # Only for inequalities affine in time and the continuous states (:func:`affine`): along
+        # the step such a relation follows the state's own path.  A nonlinear one can have
         # a feature narrower than the step that vanishes at both ends (a bump of the ground a
         # ball flies over, which its flow knows nothing of): the ends' data are the same with it
         # or without, and the step must be scanned (found by a review: the ball hit the floor

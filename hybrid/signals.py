@@ -47,6 +47,8 @@ from . import limits
 from .errors import ModelError
 
 HOLDS = ("zero", "linear")
+#: Which piece holds at a break (Signal.__call__): the one beginning there, or the one ending there.
+SIDES = ("right", "left")
 
 
 def check_inputs(inputs: Any) -> Mapping[str, tuple[float, float]]:
@@ -136,15 +138,20 @@ class Signal:
         >>> float(step(1.0)), float(step(1.0, side="left"))
         (2.0, 0.5)
         """
-        if side not in ("right", "left"):
+        if side not in SIDES:
             raise ValueError(f"Signal: side must be 'right' or 'left', not {side!r}")
         t = np.asarray(t, dtype=float)
         breaks, values, slopes, starts = self.pieces()
-        k = np.searchsorted(breaks, t, side=side) - 1
+        k = piece_at(breaks, t, side)
         return values[k] + slopes[k] * (t - starts[k])
 
     def bounds(self) -> tuple[float, float]:
         return min(self.values), max(self.values)
+
+
+def piece_at(breaks: np.ndarray, t: float | np.ndarray, side: str) -> np.ndarray:
+    """The index of the piece (Signal.pieces) holding at ``t``; at a break, per ``side``."""
+    return np.clip(np.searchsorted(breaks, t, side=side) - 1, 0, len(breaks) - 2)
 
 
 def as_signal(value: Any, name: str) -> Signal:
@@ -205,6 +212,5 @@ class InputSchedule:
         ``slots`` (3 per input).  Backward runs take the piece just before t = -tau."""
         t = self.sign * tau
         for k, (breaks, values, slopes, starts) in enumerate(self.pieces):
-            piece = int(np.searchsorted(breaks, t, side=self.side)) - 1
-            piece = min(max(piece, 0), len(values) - 1)
+            piece = int(piece_at(breaks, t, self.side))
             slots[3 * k:3 * k + 3] = values[piece], slopes[piece], starts[piece]

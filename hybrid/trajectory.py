@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ModelError
-from .signals import Signal
+from .signals import SIDES, Signal
 
 
 
@@ -236,8 +236,7 @@ class HybridTrajectory:
                 "automaton": self.automaton_name, "stats": self.stats,
                 "events": [asdict(ev) for ev in self.events], "discrete": list(self.discrete_names),
                 # the signals themselves (their samples and hold), so that traj.input survives
-                "inputs": {name: {"times": list(signal.times), "values": list(signal.values), "hold": signal.hold}
-                           for name, signal in self.inputs.items()},
+                "inputs": {name: asdict(signal) for name, signal in self.inputs.items()},
                 "input_side": self._input_side}
         arrays = {"t": self.t, "j": self.j, "mode": self.mode, "x": self.x}
         for name in outputs or []:
@@ -289,7 +288,7 @@ class HybridTrajectory:
             except (TypeError, ValueError) as exc:  # ModelError is a ValueError
                 raise ModelError(f"{where}: input '{name}' is malformed ({exc})") from None
         side = field("input_side", str, "right")
-        if side not in ("right", "left"):
+        if side not in SIDES:
             raise ModelError(f"{where}: 'input_side' must be 'right' or 'left', got {side!r:.80}")
         outputs = {k.split(":", 1)[1]: v for k, v in arrays.items() if k.startswith("output:")}
         told = dict(jumps=records("jumps", Jump), termination=field("termination", str), message=field("message", str),

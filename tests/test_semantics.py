@@ -316,12 +316,15 @@ def test_a_bump_the_flow_does_not_see_is_not_stepped_over(start, hill, method, b
                                         Mode("stop", {"z": "0", "v": "0", "x": "0"})],
                       [Transition("fly", "stop", f"z <= {ground}", label="hit")], z=z0, v=v0, x=0.0)
     exact = _first_root(lambda t: z0 + v0 * t - 4.905 * t * t - height * np.exp(-((t - centre) / 0.03) ** 2), 1.0)
+    traj = hybrid.simulate(model, 1.0, method=method, backend=backend, **options)
     if start == (0.05, 2.0) and options.get("rtol") == 1e-3:
+        # A known limit (docs/semantics.md): LSODA's step at rtol 1e-3 is so long that the hill
+        # falls between the scan's points.  Pinned both ways: max_step finds it, and should the
+        # unbounded run find it too, this test fails, to be moved to the cases above.
         bounded = hybrid.simulate(model, 1.0, method=method, backend=backend, max_step=0.1, **options)
         assert bounded.jumps[0].t == pytest.approx(exact, abs=1e-8)
-        pytest.xfail("a known limit (docs/semantics.md): LSODA's step at rtol 1e-3 is so long that the "
-                     "hill falls between the scan's points, and it is stepped over (max_step bounds it)")
-    traj = hybrid.simulate(model, 1.0, method=method, backend=backend, **options)
+        assert traj.jumps[0].t != pytest.approx(exact, abs=1e-8), "the known limit no longer holds"
+        pytest.xfail("the hill is stepped over by LSODA at rtol 1e-3 (max_step=0.1 finds it)")
     assert traj.jumps[0].t == pytest.approx(exact, abs=1e-8), (traj.jumps[0].t, exact, traj.stats)
     assert traj.stats["direct_steps"] == 0, traj.stats
 
