@@ -259,12 +259,7 @@ class Evaluator:
     """
 
     def __init__(self, function: ca.Function, *inputs: np.ndarray) -> None:
-        # remembered on the function: every run makes its evaluators again
-        dense = getattr(function, "_hybrid_densified", None)
-        if dense is None:
-            dense = densified(function)
-            function._hybrid_densified = False if dense is function else dense  # (no reference cycle)
-        function = function if dense is False else dense
+        function = densified(function)
         self.results = []
         for k in range(function.n_out()):
             rows, cols = function.size_out(k)
@@ -285,8 +280,14 @@ def densified(function: ca.Function) -> ca.Function:
     """The function with every output dense.  A buffer call writes an output's nonzeros one
     after the other, so an output with a structural zero (a model without continuous states
     gave the step check one) would land shifted in its numpy array: its later entries in the
-    wrong places (found writing the compiled path's tests: a step read as "direct")."""
-    if all(function.sparsity_out(k).is_dense() for k in range(function.n_out())):
-        return function
-    inputs = function.mx_in()
-    return ca.Function(function.name(), inputs, [ca.densify(out) for out in function.call(inputs)])
+    wrong places (found writing the compiled path's tests: a step read as "direct").  Remembered
+    on the function: every run makes its evaluators again, and hybrid.native compiles them."""
+    dense = getattr(function, "_hybrid_densified", None)
+    if dense is None:
+        if all(function.sparsity_out(k).is_dense() for k in range(function.n_out())):
+            dense = False  # (False, not the function itself: no reference cycle)
+        else:
+            inputs = function.mx_in()
+            dense = ca.Function(function.name(), inputs, [ca.densify(out) for out in function.call(inputs)])
+        function._hybrid_densified = dense
+    return function if dense is False else dense

@@ -81,7 +81,8 @@ class _Kinds:
         self.le, self.lt, self.eq, self.ne = (mask(k) for k in ("le", "lt", "eq", "ne"))
         self.band = self.eq + self.ne
         self.m = len(kinds)
-        # Relations affine in time and the continuous states (hybrid.compile): none unless told
+        # Relations affine in time and the continuous states (:func:`affine`); none where only the
+        # truth is wanted
         self.affine = ca.DM([1.0 if a else 0.0 for a in (affine if affine is not None else [False] * len(kinds))])
 
     def truth(self, g: ca.SX, tol: ca.SX) -> ca.SX:
@@ -314,7 +315,7 @@ class Conditions:
     that are record-only events (their crossings matter whatever the guards)."""
 
     def __init__(self, relations: Sequence[Relation], index: Mapping[int, int], guards: Sequence[BoolExpr],
-                 invariant: BoolExpr | None, events: Sequence[int], affine: Sequence[bool] | None = None) -> None:
+                 invariant: BoolExpr | None, events: Sequence[int], affine: Sequence[bool]) -> None:
         self.kinds = _Kinds([r.kind for r in relations], affine)
         self.index, self.guards, self.invariant, self.events = index, list(guards), invariant, list(events)
 

@@ -312,6 +312,7 @@ class Scanner:
             crossings.append((root, k, side_b))
             found[k] = root
         crossings.sort()
+        truth_b = rt.truth(t_b, R_b)
         handled = 0
         while handled < len(crossings):
             # Crossings a few rounding errors apart are one event (e.g. a distance crossing a
@@ -332,7 +333,6 @@ class Scanner:
             truth = rt.truth(t_c, R_c)
             # Just after the crossing: a crossing inequality has the truth of the bracket's end.
             after = truth.copy()
-            truth_b = rt.truth(t_b, R_b)
             for _, k, _ in members:
                 if rt.ordered[k]:
                     after[k] = truth_b[k]

@@ -307,9 +307,8 @@ def test_the_compiled_stepper_figures_are_the_benchmark_results():
         and LADDER[-1] == 1e-14
     ball, thermostat = (next(r for r in data["rows"] if r["problem"].startswith(name)) for name in ("ball", "thermostat"))
     # 5x at equal accuracy: against both hand loops of equal accuracy
-    met = {name: min(r["speedup_vs_hand_RK45"], r["speedup_vs_hand_LSODA_equal"]) >= 5.0
-           for name, r in (("ball", ball), ("thermostat", thermostat))}
-    margin = 100.0 * (min(thermostat["speedup_vs_hand_RK45"], thermostat["speedup_vs_hand_LSODA_equal"]) / 5.0 - 1.0)
+    met = {name: tables.worst_speedup(r) >= 5.0 for name, r in (("ball", ball), ("thermostat", thermostat))}
+    margin = tables.margin(thermostat)
     assert (f"the thermostat is {thermostat['speedup_vs_hand_RK45']:.1f}× the hand loop of equal accuracy with RK45" in prose
             and f"{thermostat['speedup_vs_hand_LSODA_equal']:.2f}× hand LSODA at equal accuracy "
                 f"({thermostat['speedup_vs_hand_LSODA']:.1f}× hand LSODA at the same, looser, tolerances)" in prose

@@ -12,6 +12,17 @@ from pathlib import Path
 RESULTS = Path(__file__).resolve().parents[2] / "results"
 
 
+def worst_speedup(row: dict) -> float:
+    """The smaller speed-up against the two hand loops of equal accuracy: issue 16's 5× is met
+    when it is at least 5."""
+    return min(row["speedup_vs_hand_RK45"], row["speedup_vs_hand_LSODA_equal"])
+
+
+def margin(row: dict) -> float:
+    """How far, in per cent, the worse speed-up of equal accuracy is above 5×."""
+    return 100.0 * (worst_speedup(row) / 5.0 - 1.0)
+
+
 def compiled_tables(data: dict) -> str:
     rows = "\n".join(
         f"| {r['problem']} | {1e3 * r['compiled_seconds']:.1f} | {1e3 * r['hand_RK45_seconds']:.1f} | "
@@ -22,7 +33,7 @@ def compiled_tables(data: dict) -> str:
         for r in data["rows"])
     nav = data["navigation"]
     ball, therm = (next(r for r in data["rows"] if r["problem"].startswith(name)) for name in ("ball", "thermostat"))
-    margin = 100.0 * (min(therm["speedup_vs_hand_RK45"], therm["speedup_vs_hand_LSODA_equal"]) / 5.0 - 1.0)
+    above = margin(therm)
     return f"""repeats {data['repeats']}, rtol {data['rtol']:g}, atol {data['atol']:g}, navigation repeats {nav['repeats']}
 
 {rows}
@@ -31,7 +42,7 @@ def compiled_tables(data: dict) -> str:
 
 thermostat {therm['speedup_vs_hand_RK45']:.1f}× RK45, {therm['speedup_vs_hand_LSODA_equal']:.1f}× LSODA equal, \
 {therm['speedup_vs_hand_LSODA']:.1f}× LSODA same tolerances; ball {ball['speedup_vs_hand_RK45']:.1f}×, \
-{ball['speedup_vs_hand_LSODA_equal']:.1f}× ({ball['speedup_vs_hand_LSODA']:.1f}×); thermostat margin {margin:.0f} %; \
+{ball['speedup_vs_hand_LSODA_equal']:.1f}× ({ball['speedup_vs_hand_LSODA']:.1f}×); thermostat margin {above:.0f} %; \
 ball {ball['steps']} steps for {ball['events']} bounces"""
 
 
