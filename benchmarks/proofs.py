@@ -30,7 +30,7 @@ from verification import prove_lyapunov
 from verification.boxes import box_of
 from verification.certificate import _evaluate as mp_evaluate
 from verification.intervals import evaluate
-from verification.prove import build_problem
+from verification.problem import build_problem
 
 POLY = hybrid.Automaton("poly", ["x", "y"], {}, [hybrid.Mode("m", {"x": "-x + y", "y": "-x - y**3"})], [],
                         {"mode": "m", "state": {"x": 1.0, "y": 0.0}})

@@ -1,6 +1,6 @@
 """The independent check of a proof certificate (``Report.certificate``).
 
-It shares with the search only the expression compiler (``prove.build_problem``,
+It shares with the search only the expression compiler (``verification.problem.build_problem``,
 :mod:`verification.tape` and :mod:`verification.derivatives`): the boxes are rebuilt from their paths, the tiling of the
 region is checked as a complete binary tree, and every box is re-evaluated here with
 mpmath's interval arithmetic (``mpmath.iv``, directed rounding at ``precision`` bits), not
@@ -49,7 +49,8 @@ class CertificateCheck:
 def check_certificate(automaton: hybrid.Automaton, certificate: dict, *, precision: int = 120) -> CertificateCheck:
     """Re-check every box of every proved condition of ``certificate`` (a dict, as
     ``Report.certificate`` or read back from its JSON) against ``automaton``."""
-    from .prove import CERTIFICATE_FORMAT, build_problem
+    from .problem import build_problem
+    from .prove import CERTIFICATE_FORMAT
 
     if not isinstance(certificate, dict) or certificate.get("format") != CERTIFICATE_FORMAT:
         return CertificateCheck(False, message="not a proof certificate (format field missing or different)")
