@@ -91,15 +91,6 @@ def first_far(f: Callable[[float], float], far: float, near: float, side: float)
             near = middle
 
 
-def first_float(f: Callable[[float], float], t: float, t_a: float, side: float) -> bool:
-    """Whether ``t`` is where :func:`far_side` and :func:`first_far` end: ``f`` has the sign
-    ``side`` (or is zero) at t and not at the float before it (or t is the bracket's start)."""
-    if not beyond(f(t), side):
-        return False
-    before = math.nextafter(t, t_a)
-    return before <= t_a or not beyond(f(before), side)
-
-
 class Scanner:
     """Scans a flagged step for the run ``run`` (which supplies the state buffer,
     relation evaluation, failures and event recording)."""
@@ -302,11 +293,17 @@ class Scanner:
             def f_value(time: float, k=k) -> float:
                 return value(time)[k]
 
-            root = None if stepper is None else stepper.crossing(k, t_a, t_b, float(g_a[k]), float(g_b[k]), xtol,
-                                                                 4 * EPS, side_b)
-            if root is None or not first_float(f, root, t_a, side_b):
-                # (the C search's float, unless this interpolation sees the crossing elsewhere)
-                root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS) if root is None else root
+            located = None if stepper is None else stepper.crossing(k, t_a, t_b, float(g_a[k]), float(g_b[k]),
+                                                                    xtol, 4 * EPS, side_b)
+            if located is not None:
+                # Found in C, and decided there on the C interpolation's state: the decisions at
+                # the crossing read that state (the bracket's ends keep their own).
+                root, y_root, R_root = located
+                if root not in points:
+                    ys[root] = y_root
+                    points[root] = (y_root, R_root)
+            else:
+                root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS)
                 root = far_side(f, root, t_b, side_b)
                 root = first_far(f, root, max(t_a, root - xtol - 8.0 * EPS * abs(root)), side_b)
             crossings.append((root, k, side_b))

@@ -133,6 +133,7 @@ class ModeStepper:
         self.located: tuple[float, float] | None = None
         self.n, self.nc = n, nc
         self.y, self.f, self.y_old, self.Q = arrays["y"], arrays["f"], arrays["y_old"], arrays["Q"]
+        self.scratch, self.R = arrays["scratch"], arrays["R"][:7 * m]
         self.ts, self.ys, self.qs = arrays["ts"], arrays["ys"], arrays["qs"]
 
     def initial_step(self) -> float:
@@ -154,16 +155,18 @@ class ModeStepper:
         return RkDenseOutput(self.ctx.t_old, self.ctx.t, self.y_old.copy(), Q)
 
     def crossing(self, k: int, t_a: float, t_b: float, g_a: float, g_b: float, xtol: float, rtol: float,
-                 side: float) -> float | None:
+                 side: float) -> tuple[float, np.ndarray, np.ndarray] | None:
         """Where relation k crosses in [t_a, t_b], as hybrid.locate.Scanner.locate takes it (the
         zero by Brent's method, as scipy's brentq with these tolerances; then locate.far_side and
-        locate.first_far), on the last step's dense output; None when [t_a, t_b] is not in that
-        step.  (The C interpolation may differ from numpy's in the last bit: the scanner checks
-        the float it gets, hybrid.locate.)"""
+        locate.first_far), on the last step's dense output: (the time, the continuous state and
+        the full relation state there); None when [t_a, t_b] is not in that step.  The state is
+        the C interpolation's, which may differ from numpy's (hybrid.interpolant) in the last
+        bit: the decisions at the crossing read this state, the one the crossing was decided on."""
         step = self.located
         if step is None or not (step[0] <= t_a and t_b <= step[1]):
             return None
-        return float(self.lib.hybrid_crossing(self.ref, self.nc, k, t_a, t_b, g_a, g_b, xtol, rtol, side))
+        root = float(self.lib.hybrid_crossing(self.ref, self.nc, k, t_a, t_b, g_a, g_b, xtol, rtol, side))
+        return root, self.scratch[:self.nc].copy(), self.R.copy()
 
     def dense_outputs(self, count: int, t_old: float, y_old: np.ndarray) -> list[RkDenseOutput]:
         """The dense outputs of the buffer's first ``count`` steps, the first from (t_old, y_old)."""

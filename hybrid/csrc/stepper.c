@@ -308,7 +308,7 @@ static double hybrid_root(Context *c, int nc, int k, double a, double b, double 
 /* A crossing of relation k in [a, b] as hybrid.locate.Scanner.locate takes it: Brent's zero,
    then the first time from it towards b with the sign ``side`` of b (locate.far_side: brentq
    may stop on either side), then moved back to the first such float after ``near``
-   (locate.first_far).  The state there is left in ``scratch``. */
+   (locate.first_far).  The state there is left in ``scratch``, its relation state in ``R``. */
 double hybrid_crossing(Context *c, int nc, int k, double a, double b, double fa, double fb, double xtol, double rtol,
                        double side) {
     double root = hybrid_root(c, nc, k, a, b, fa, fb, xtol, rtol);
@@ -335,6 +335,7 @@ double hybrid_crossing(Context *c, int nc, int k, double a, double b, double fa,
         }
         root = hi;
     }
-    dense_state(c, nc, root);
+    /* the state and the full relation state at the crossing, which the decisions read */
+    state_value(c, nc, k, root);
     return root;
 }
