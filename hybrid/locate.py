@@ -256,25 +256,26 @@ class Scanner:
 
         crossings: list[tuple[float, int, float]] = []
         found: dict[int, float] = {}
-        g_a, g_b = R_a[:m], R_b[:m]
+        g_a, g_b = R_a[:m].tolist(), R_b[:m].tolist()
+        is_event, ordered = rt.event_flags, rt.ordered_flags
         signs = run.event_signs(rt)
         # On the compiled path the crossing is found in C on the step's dense output, the same three
         # stages (hybrid.stepper.ModeStepper.crossing).
         stepper = rt.stepper if run.backend == "compiled" else None
         xtol = max(2.0 * EPS * max(abs(t_a), abs(t_b)), TINY)
         for k in changed.nonzero()[0].tolist():
-            side_b = sign(float(g_b[k]))
-            if rt.is_event[k]:
+            side_b = sign(g_b[k])
+            if is_event[k]:
                 before = signs[k] if signs is not None else 0.0
                 # An event is a change of the last non-zero sign (0: not known yet, at the
                 # start of the run or after a jump, when any sign counts).
                 if side_b == 0.0 or side_b == before:
                     continue
             partner = rt.negated.get(k)
-            if partner in found and rt.ordered[k]:
+            if partner in found and ordered[k]:
                 crossings.append((found[partner], k, side_b))
                 continue
-            if sign(float(g_a[k])) == side_b:
+            if sign(g_a[k]) == side_b:
                 # The truth flipped inside the tolerance band without g changing sign: the
                 # bracket's end is the first point known to have the new truth, on the
                 # boundary to rounding.
@@ -286,15 +287,8 @@ class Scanner:
             if side_b == 0.0:
                 crossings.append((t_b, k, side_b))
                 continue
-
-            def f(time: float, k=k) -> float:
-                return point(time)[1][k]
-
-            def f_value(time: float, k=k) -> float:
-                return value(time)[k]
-
-            located = None if stepper is None else stepper.crossing(k, t_a, t_b, float(g_a[k]), float(g_b[k]),
-                                                                    xtol, 4 * EPS, side_b)
+            located = None if stepper is None else stepper.crossing(k, t_a, t_b, g_a[k], g_b[k], xtol, 4 * EPS,
+                                                                    side_b)
             if located is not None:
                 # Found in C, and decided there on the C interpolation's state: the decisions at
                 # the crossing read that state (the bracket's ends keep their own).
@@ -303,6 +297,12 @@ class Scanner:
                     ys[root] = y_root
                     points[root] = (y_root, R_root)
             else:
+                def f(time: float, k=k) -> float:
+                    return point(time)[1][k]
+
+                def f_value(time: float, k=k) -> float:
+                    return value(time)[k]
+
                 root = optimize.brentq(f_value, t_a, t_b, xtol=xtol, rtol=4 * EPS)
                 root = far_side(f, root, t_b, side_b)
                 root = first_far(f, root, max(t_a, root - xtol - 8.0 * EPS * abs(root)), side_b)
@@ -310,30 +310,33 @@ class Scanner:
             found[k] = root
         crossings.sort()
         truth_b = rt.truth(t_b, R_b)
-        handled = 0
-        while handled < len(crossings):
+        handled, count = 0, len(crossings)
+        while handled < count:
             # Crossings a few rounding errors apart are one event (e.g. a distance crossing a
             # threshold and the argmin that depends on it): decide at the latest of them, on the
             # far side of all, so that the reset and the next mode see the state after the event.
             first = crossings[handled][0]
             window = 64 * EPS * max(abs(first), TINY)
-            members = [c for c in crossings[handled:] if c[0] - first <= window]
-            t_c = max(c[0] for c in members)
-            handled += len(members)
+            end = handled + 1
+            while end < count and crossings[end][0] - first <= window:  # (sorted: the members are a run)
+                end += 1
+            members = crossings[handled:end]
+            t_c = members[-1][0]
+            handled = end
             y_c, R_c = point(t_c)
             if not finite(R_c):
                 run.not_finite_relations(rt, t_c, y_c, R_c, discrete)
             stop = False
             for _, k, side in members:
-                if rt.is_event[k]:
+                if is_event[k]:
                     stop |= run.record_event(rt, k, t_c, y_c, side)
             truth = rt.truth(t_c, R_c)
             # Just after the crossing: a crossing inequality has the truth of the bracket's end.
-            after = truth.copy()
+            after = truth.copy() if disarmed is not None else truth
             for _, k, _ in members:
-                if rt.ordered[k]:
+                if ordered[k]:
                     after[k] = truth_b[k]
-            values = rt.evaluate(after).copy()
+            values = rt.evaluate(after)
             if disarmed is not None and not (values[rt.position[disarmed]] and rt.guard_holds(disarmed, truth)):
                 disarmed = None
             enabled = rt.enabled(values, disarmed)

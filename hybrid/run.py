@@ -145,7 +145,11 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         analysis = comp.analysis
         self.analysis = analysis
         self.nc, self.nd = analysis.n_continuous, analysis.n_discrete
-        self.z = np.zeros(analysis.z.shape[0])
+        # The run's buffer z and its modes' evaluators, kept from an earlier run of the same compiled
+        # automaton and tolerances where one has ended (making them cost about 1 ms a run: an eighth
+        # of the ball's 40 bounces on the compiled path); z is cleared for this run.
+        self.workspace = _Workspace.take(comp, (self.event_tol, self.event_samples, float(rtol), float(np.max(atol))))
+        self.z = self.workspace.z
         self.z[1 + self.nc + self.nd:analysis.parameters_end] = parameter_vector(automaton, dict(params or {}))
         if inputs and not automaton.inputs:
             raise ModelError(f"simulate: inputs given, but '{automaton.name}' declares no inputs")
@@ -159,10 +163,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         if analysis.deadline_slots and self.sign < 0:
             raise ModelError("simulate: a backward run of an automaton with non-urgent transitions is not "
                              "supported (when a may transition fires is chosen forward in time)")
-        # A mode's evaluators are made when the run first enters it (a navigation run visits a few of
-        # its modes; making all of them cost 8 % of a campaign's run).
-        self.runtime = _Runtimes(lambda name: ModeRuntime(analysis.modes[name], comp, self.z, self.event_tol,
-                                                          self.event_samples, float(rtol), float(np.max(atol))))
+        self.runtime = self.workspace.runtimes
         self.x = self._initial_state(x0)
         self.mode = mode or automaton.initial["mode"]
         if self.mode not in analysis.modes:
@@ -313,6 +314,13 @@ class Run(Flows, CompiledFlow, RecordedEvents):
 
     # ----------------------------------------------------------------- run
     def run(self) -> HybridTrajectory:
+        try:
+            return self._run()
+        finally:
+            # (what the trajectory keeps is copied out of the workspace: the next run may take it)
+            self.workspace.give_back()
+
+    def _run(self) -> HybridTrajectory:
         t, x = self.t0, self.x
         j = 0
         disarmed: int | None = None
@@ -337,7 +345,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
                 start = rt.step_state().copy()
                 if not finite(start):
                     self.not_finite_relations(rt, t, x[:self.nc], start, x[self.nc:])
-                values = rt.evaluate(rt.truth(t, start)).copy()
+                values = rt.evaluate(rt.truth(t, start))
                 if disarmed is not None and not values[rt.position[disarmed]]:
                     disarmed = None
                 enabled = rt.enabled(values, disarmed)
@@ -442,7 +450,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         if not self.policy.release(rt.name, self.z):
             return []
         self.load(t, x)
-        values = rt.evaluate(rt.truth(t, rt.step_state().copy())).copy()
+        values = rt.evaluate(rt.truth(t, rt.step_state()))
         return rt.enabled(values, disarmed)
 
     def jump(self, tr: TransitionInfo, t: float, x: np.ndarray, j: int) -> np.ndarray:
@@ -463,7 +471,8 @@ class Run(Flows, CompiledFlow, RecordedEvents):
 
 
 class _Runtimes(dict):
-    """Mode name -> its ModeRuntime, made on first use."""
+    """Mode name -> its ModeRuntime, made on first use (a navigation run visits a few of its
+    modes; making all of them cost 8 % of a campaign's run)."""
 
     def __init__(self, make) -> None:
         super().__init__()
@@ -472,6 +481,40 @@ class _Runtimes(dict):
     def __missing__(self, name: str) -> ModeRuntime:
         runtime = self[name] = self.make(name)
         return runtime
+
+
+class _Workspace:
+    """A run's buffer ``z`` and the ModeRuntimes bound to it, for one compiled automaton (the vm's
+    or the native view: each keeps its own) and one (event_tol, event_samples, rtol, atol).  A run
+    takes one that no other run holds, or makes one, and gives it back when it ends, so that
+    threads never share one.  What a ModeRuntime keeps of a run is made again for the next: z is
+    cleared, and the stepper driver (whose Jacobian counts into its run) dropped; the compiled
+    stepper's settings that depend on the run are set at every flow (hybrid.stepper)."""
+
+    def __init__(self, comp, key: tuple) -> None:
+        self.comp, self.key = comp, key
+        self.z = np.zeros(comp.analysis.z.shape[0])
+        event_tol, samples, rtol, atol = key
+        modes = comp.analysis.modes
+        self.runtimes = _Runtimes(lambda name: ModeRuntime(modes[name], comp, self.z, event_tol, samples, rtol, atol))
+
+    @classmethod
+    def take(cls, comp, key: tuple) -> "_Workspace":
+        # vars(): a NativeView hands unknown attributes to its Compiled, whose workspaces are the vm's
+        free = vars(comp).setdefault("_hybrid_workspaces", {}).setdefault(key, [])
+        try:
+            workspace = free.pop()  # (list.pop and append are atomic: threads take different ones)
+        except IndexError:
+            return cls(comp, key)
+        workspace.z[:] = 0.0
+        for runtime in workspace.runtimes.values():
+            runtime.driver = None
+        return workspace
+
+    def give_back(self) -> None:
+        free = vars(self.comp)["_hybrid_workspaces"][self.key]
+        if self not in free:
+            free.append(self)
 
 
 def _mirrored(seg: Segment) -> Segment:

@@ -27,7 +27,10 @@ _SMALL = 24
 
 def finite(values: np.ndarray) -> bool:
     if values.size <= _SMALL:
-        return all(map(math.isfinite, values.ravel().tolist()))
+        # A finite sum has finite terms (an infinite term makes it inf or nan); only an
+        # overflowing sum of finite terms needs the test of each.
+        terms = values.ravel().tolist()
+        return math.isfinite(sum(terms)) or all(map(math.isfinite, terms))
     # The sum is finite when every term is (inf - inf is nan): one reduction on the hot
     # path; only an overflowing sum of finite terms needs the elementwise test.
     return math.isfinite(values.sum()) or bool(np.isfinite(values).all())
@@ -87,6 +90,8 @@ class ModeRuntime:
         self.events = list(info.event_relations)
         self.is_event = np.zeros(m, dtype=bool)
         self.is_event[self.events] = True
+        # the same as lists, for the loops over single relations (a numpy element costs more)
+        self.event_flags, self.ordered_flags = self.is_event.tolist(), self.ordered.tolist()
         # the invariant's closed relations (positions), for leaving_now
         index = info.atom_index
         self.invariant_le = sorted({index[id(r)] for r in relations(info.invariant) if r.kind == "le"}) \
@@ -103,7 +108,8 @@ class ModeRuntime:
     # ------------------------------------------------------------ truth
     def truth(self, t: float, R: np.ndarray) -> np.ndarray:
         """The tolerant truth of each relation, computed with R by the compiled function."""
-        return R[len(R) - self.m:] != 0
+        # (astype(bool) is ``!= 0``, NaN included, at half a numpy comparison's cost)
+        return R[len(R) - self.m:].astype(bool)
 
     def changes(self, R_a: np.ndarray, R_b: np.ndarray, truth_a: np.ndarray, truth_b: np.ndarray) -> np.ndarray:
         """Relations whose truth flips between two points (or, for eq/ne, whose sign does)."""
@@ -131,9 +137,9 @@ class ModeRuntime:
 
     # ------------------------------------------------------------ rules
     def evaluate(self, truth: np.ndarray) -> np.ndarray:
-        """[guard of each outgoing transition..., invariant] as booleans."""
+        """[guard of each outgoing transition..., invariant] as booleans (a new array)."""
         self.truth_in[:] = truth
-        return self.conditions() != 0
+        return self.conditions().astype(bool)
 
     def enabled(self, values: np.ndarray, disarmed: int | None) -> list[TransitionInfo]:
         """The transitions whose guards hold in ``values`` (from evaluate), the held-back one excepted."""

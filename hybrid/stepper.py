@@ -130,6 +130,7 @@ class ModeStepper:
         ctx.n, ctx.m = n, m
         ctx.capacity, ctx.store_dense = CAPACITY, int(store_dense)
         self.ref = ctypes.byref(ctx)
+        self.store_dense = store_dense
         self.located: tuple[float, float] | None = None
         self.n, self.nc = n, nc
         self.y, self.f, self.y_old, self.Q = arrays["y"], arrays["f"], arrays["y_old"], arrays["Q"]
@@ -200,13 +201,13 @@ class CompiledFlow:
         if early is not None:
             return early
         stepper = rt.stepper
-        if stepper is None:
-            stepper = rt.stepper = ModeStepper(rt, self.comp, z, nc, self.dense_output or self.t_eval is not None)
-            # what stays put over a run
-            ctx = stepper.ctx
-            ctx.rtol, ctx.atol, ctx.max_step = self.stepper_rtol, self.options["atol"], self.options["max_step"]
-            ctx.crawl, ctx.crawl_steps = self.crawl_length(), CRAWL_STEPS
+        keep = self.dense_output or self.t_eval is not None
+        if stepper is None or stepper.store_dense != keep:
+            stepper = rt.stepper = ModeStepper(rt, self.comp, z, nc, keep)
         ctx = stepper.ctx
+        # the run's settings (the stepper is kept with its mode's runtime from run to run: hybrid.run)
+        ctx.rtol, ctx.atol, ctx.max_step = self.stepper_rtol, self.options["atol"], self.options["max_step"]
+        ctx.crawl, ctx.crawl_steps = self.crawl_length(), CRAWL_STEPS
         ctx.t, ctx.t_bound = t, self.horizon
         stepper.y[:] = y0
         stepper.f[:] = rate
@@ -221,7 +222,6 @@ class CompiledFlow:
             rt.prev[0] = t
             rt.prev[4:] = start
             rt.Z[:] = z
-        keep = self.dense_output or self.t_eval is not None
         t_last, y_last = t, y0.copy()
         mode, rec = self.mode, self.rec
         while True:
