@@ -115,6 +115,10 @@ class Policy:
                              "(expected a number >= 0, inf for lazy)")
         return value
 
+    def arms(self, mode: str) -> bool:
+        """Whether ``mode`` has may transitions (entering it arms their deadlines)."""
+        return mode in self.out_of
+
     def arm(self, mode: str, t: float, z: np.ndarray, state: Mapping[str, float]) -> None:
         """Entering ``mode`` at t: the deadlines of its may transitions."""
         for number, name in self.out_of.get(mode, ()):

@@ -326,7 +326,8 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         disarmed: int | None = None
         pending: list[TransitionInfo] | None = None
         self.rec.add(t, j, self.mode, x)
-        self.policy.arm(self.mode, t, self.z, self.rec.named(x))
+        if self.policy.arms(self.mode):
+            self.policy.arm(self.mode, t, self.z, self.rec.named(x))
         start = None
         entered = True  # a flow after a jump (or the start) takes the events' signs afresh
         flow = self.flow_compiled if self.backend == "compiled" else self.flow
@@ -371,7 +372,8 @@ class Run(Flows, CompiledFlow, RecordedEvents):
                 disarmed = held
                 self.mode = tr.target
                 self.rec.add(t, j, self.mode, x)
-                self.policy.arm(self.mode, t, self.z, self.rec.named(x))
+                if self.policy.arms(self.mode):
+                    self.policy.arm(self.mode, t, self.z, self.rec.named(x))
                 entered = True
                 zeno = self.zeno.jump(t)
                 if zeno is not None:

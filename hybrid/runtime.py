@@ -175,6 +175,8 @@ def choose(enabled: list[TransitionInfo], ties: str) -> tuple[TransitionInfo, li
     """Urgency and priorities: the enabled transition of largest priority, and all
     that share it (more than one is a tie, an error unless ``ties="declaration"``,
     which takes the first declared)."""
+    if len(enabled) == 1:
+        return enabled[0], enabled
     top = max(tr.priority for tr in enabled)
     best = [tr for tr in enabled if tr.priority == top]
     return best[0], best
@@ -200,4 +202,4 @@ class Recorder:
         self.x.append(np.array(x, dtype=float))
 
     def named(self, x: np.ndarray) -> dict[str, float]:
-        return dict(zip(self.names, map(float, x)))
+        return dict(zip(self.names, x.tolist() if isinstance(x, np.ndarray) else map(float, x)))

@@ -131,6 +131,7 @@ class ModeStepper:
         ctx.capacity, ctx.store_dense = CAPACITY, int(store_dense)
         self.ref = ctypes.byref(ctx)
         self.store_dense = store_dense
+        self.settings = None  # whose run settings ctx holds (hybrid.stepper.CompiledFlow)
         self.located: tuple[float, float] | None = None
         self.n, self.nc = n, nc
         self.y, self.f, self.y_old, self.Q = arrays["y"], arrays["f"], arrays["y_old"], arrays["Q"]
@@ -205,9 +206,12 @@ class CompiledFlow:
         if stepper is None or stepper.store_dense != keep:
             stepper = rt.stepper = ModeStepper(rt, self.comp, z, nc, keep)
         ctx = stepper.ctx
-        # the run's settings (the stepper is kept with its mode's runtime from run to run: hybrid.run)
-        ctx.rtol, ctx.atol, ctx.max_step = self.stepper_rtol, self.options["atol"], self.options["max_step"]
-        ctx.crawl, ctx.crawl_steps = self.crawl_length(), CRAWL_STEPS
+        if stepper.settings is not self.counts:
+            # the run's settings, at its first flow in the mode (the stepper is kept with its mode's
+            # runtime from run to run, hybrid.run: ``counts`` is the run's own dictionary)
+            ctx.rtol, ctx.atol, ctx.max_step = self.stepper_rtol, self.options["atol"], self.options["max_step"]
+            ctx.crawl, ctx.crawl_steps = self.crawl_length(), CRAWL_STEPS
+            stepper.settings = self.counts
         ctx.t, ctx.t_bound = t, self.horizon
         stepper.y[:] = y0
         stepper.f[:] = rate
@@ -218,7 +222,7 @@ class CompiledFlow:
         first = self.first_step_at(t)
         ctx.h_abs = first if first is not None else stepper.initial_step()
         if rt.m:
-            self.load(t, x)
+            # (z holds (t, x): start_flow loaded it)
             rt.prev[0] = t
             rt.prev[4:] = start
             rt.Z[:] = z

@@ -41,8 +41,8 @@ class ZenoMonitor:
         self.last = t
         if len(self.dwells) < self.window:
             return None
-        d = list(self.dwells)
-        last, before = d[-1], d[-2]
+        dwells = self.dwells
+        last, before = dwells[-1], dwells[-2]
         scale = max(abs(t - self.t0), 64.0 * EPS * abs(t))
         if last >= self.dwell_limit:
             # Not chattering (that needs every dwell short); and the geometric test below
@@ -50,6 +50,7 @@ class ZenoMonitor:
             r = last / before if before > 0 else 1.0
             if not 0 < r < 1 or last * r / (1.0 - r) >= self.horizon * scale:
                 return None
+        d = list(dwells)
         if max(d) < self.dwell_limit:
             r = d[-1] / d[-2] if d[-2] > 0 else 1.0
             estimate = t + d[-1] * r / (1.0 - r) if 0 < r < 1 else t
