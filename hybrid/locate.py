@@ -91,6 +91,20 @@ def first_far(f: Callable[[float], float], far: float, near: float, side: float)
             near = middle
 
 
+class _Lazy:
+    """``scalar_interpolant(dense)``, made at its first call: a step located in C never calls it."""
+
+    __slots__ = ("dense", "interpolant")
+
+    def __init__(self, dense) -> None:
+        self.dense, self.interpolant = dense, None
+
+    def __call__(self, t: float) -> np.ndarray:
+        if self.interpolant is None:
+            self.interpolant = scalar_interpolant(self.dense)
+        return self.interpolant(t)
+
+
 class Scanner:
     """Scans a flagged step for the run ``run`` (which supplies the state buffer,
     relation evaluation, failures and event recording)."""
@@ -117,8 +131,8 @@ class Scanner:
         relation states, as a scan would locate them on the one sub-interval holding them."""
         truth_b = rt.truth(t_b, R_b)
         flips = rt.changes(R_a, R_b, rt.truth(t_a, R_a), truth_b)
-        found, disarmed = self.bracket(rt, scalar_interpolant(dense), t_a, t_b, y_a, y_b, R_a.copy(), R_b.copy(),
-                                       flips, discrete, disarmed)
+        found, disarmed = self.bracket(rt, _Lazy(dense), t_a, t_b, y_a, y_b, R_a.copy(), R_b.copy(), flips,
+                                       discrete, disarmed)
         if found is not None:
             return found
         disarmed = rt.still_held(disarmed, truth_b)

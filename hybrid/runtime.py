@@ -127,8 +127,8 @@ class ModeRuntime:
         if not self.invariant_le:
             return False
         m = self.m
-        g, rate = R[:m], R[m:2 * m]
-        past = [k for k in self.invariant_le if g[k] > 0.0 and rate[k] > 0.0]
+        values = R[:2 * m].tolist()  # g, then its rate
+        past = [k for k in self.invariant_le if values[k] > 0.0 and values[m + k] > 0.0]
         if not past:
             return False
         truth = self.truth(0.0, R).copy()
@@ -143,8 +143,11 @@ class ModeRuntime:
 
     def enabled(self, values: np.ndarray, disarmed: int | None) -> list[TransitionInfo]:
         """The transitions whose guards hold in ``values`` (from evaluate), the held-back one excepted."""
+        holding = values[:-1].nonzero()[0].tolist()
+        if not holding:
+            return []
         transitions = self.transitions
-        return [transitions[k] for k in values[:-1].nonzero()[0].tolist() if transitions[k].number != disarmed]
+        return [transitions[k] for k in holding if transitions[k].number != disarmed]
 
     def guard_holds(self, number: int, truth: np.ndarray) -> bool:
         return bool(self.evaluate(truth)[self.position[number]])
