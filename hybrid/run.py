@@ -12,6 +12,7 @@ construction; times are mapped back when the trajectory is made.
 from __future__ import annotations
 
 import math
+import threading
 import time as clock
 from collections.abc import Mapping
 
@@ -485,13 +486,16 @@ class _Runtimes(dict):
         return runtime
 
 
+_WORKSPACES = threading.Lock()  # the workspaces kept, taken and given back by one thread at a time
+
+
 class _Workspace:
     """A run's buffer ``z`` and the ModeRuntimes bound to it, for one compiled automaton (the vm's
     or the native view: each keeps its own) and one (event_tol, event_samples, rtol, atol).  A run
     takes one that no other run holds, or makes one, and gives it back when it ends, so that
     threads never share one.  What a ModeRuntime keeps of a run is made again for the next: z is
     cleared, and the stepper driver (whose Jacobian counts into its run) dropped; the compiled
-    stepper's settings that depend on the run are set at every flow (hybrid.stepper)."""
+    stepper's settings that depend on the run are set at the run's first flow (hybrid.stepper)."""
 
     def __init__(self, comp, key: tuple) -> None:
         self.comp, self.key = comp, key
@@ -500,13 +504,21 @@ class _Workspace:
         modes = comp.analysis.modes
         self.runtimes = _Runtimes(lambda name: ModeRuntime(modes[name], comp, self.z, event_tol, samples, rtol, atol))
 
+    #: Tolerance settings a compiled automaton keeps workspaces for, the latest used (a sweep over
+    #: many tolerances would otherwise keep one for each).
+    KEYS = 8
+
     @classmethod
     def take(cls, comp, key: tuple) -> "_Workspace":
         # vars(): a NativeView hands unknown attributes to its Compiled, whose workspaces are the vm's
-        free = vars(comp).setdefault("_hybrid_workspaces", {}).setdefault(key, [])
-        try:
-            workspace = free.pop()  # (list.pop and append are atomic: threads take different ones)
-        except IndexError:
+        with _WORKSPACES:
+            kept = vars(comp).setdefault("_hybrid_workspaces", {})
+            free = kept.pop(key, [])
+            kept[key] = free  # (now the latest)
+            while len(kept) > cls.KEYS:
+                del kept[next(iter(kept))]
+            workspace = free.pop() if free else None
+        if workspace is None:
             return cls(comp, key)
         workspace.z[:] = 0.0
         for runtime in workspace.runtimes.values():
@@ -514,9 +526,10 @@ class _Workspace:
         return workspace
 
     def give_back(self) -> None:
-        free = vars(self.comp)["_hybrid_workspaces"][self.key]
-        if self not in free:
-            free.append(self)
+        with _WORKSPACES:
+            free = vars(self.comp)["_hybrid_workspaces"].get(self.key)
+            if free is not None and self not in free:  # (None: its settings were dropped meanwhile)
+                free.append(self)
 
 
 def _mirrored(seg: Segment) -> Segment:

@@ -111,3 +111,13 @@ def test_runs_in_threads_at_once_do_not_share_a_workspace():
             thread.join()
         for e in restitutions:
             assert got[e] == [expected[e]] * 5, (backend, e)
+
+
+def test_a_sweep_over_tolerances_keeps_a_bounded_number_of_workspaces():
+    from hybrid.run import _Workspace
+
+    forget(BALL)
+    for k in range(3 * _Workspace.KEYS):
+        hybrid.simulate(BALL, 2.0, rtol=10.0 ** -(3 + k / 4))
+    assert len(vars(compiled(BALL))["_hybrid_workspaces"]) == _Workspace.KEYS
+    assert kept(BALL) == _Workspace.KEYS
