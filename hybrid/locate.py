@@ -275,8 +275,10 @@ class Scanner:
         signs = run.event_signs(rt)
         # On the compiled path the crossing is found in C on the step's dense output, the same three
         # stages (hybrid.stepper.ModeStepper.crossing).
-        stepper = rt.stepper if run.backend == "compiled" else None
         xtol = max(2.0 * EPS * max(abs(t_a), abs(t_b)), TINY)
+        stepper = rt.stepper if run.backend == "compiled" else None
+        if stepper is not None and not stepper.bracket(t_a, t_b, xtol, 4 * EPS):
+            stepper = None
         for k in changed.nonzero()[0].tolist():
             side_b = sign(g_b[k])
             if is_event[k]:
@@ -301,12 +303,10 @@ class Scanner:
             if side_b == 0.0:
                 crossings.append((t_b, k, side_b))
                 continue
-            located = None if stepper is None else stepper.crossing(k, t_a, t_b, g_a[k], g_b[k], xtol, 4 * EPS,
-                                                                    side_b)
-            if located is not None:
+            if stepper is not None:
                 # Found in C, and decided there on the C interpolation's state: the decisions at
                 # the crossing read that state (the bracket's ends keep their own).
-                root, y_root, R_root = located
+                root, y_root, R_root = stepper.crossing(k, g_a[k], g_b[k], side_b)
                 if root not in points:
                     ys[root] = y_root
                     points[root] = (y_root, R_root)

@@ -42,7 +42,8 @@ _POINTERS = ("flow", "check", "values", "state", "arg", "res", "iw", "w", "z", "
              "g", "R", "tols", "y", "f", "y_old", "K", "Q", "y_new", "scratch", "ts", "ys", "qs")
 _INTS = ("n", "m", "capacity", "store_dense", "count", "crawling", "crawl_steps")
 _LONGS = ("nfev", "steps", "steps_left")
-_DOUBLES = ("t", "t_old", "h_abs", "t_bound", "rtol", "atol", "max_step", "crawl")
+_DOUBLES = ("t", "t_old", "h_abs", "t_bound", "rtol", "atol", "max_step", "crawl", "bracket_a", "bracket_b", "xtol",
+            "root_rtol")
 
 
 class Context(ctypes.Structure):
@@ -65,9 +66,7 @@ def library() -> ctypes.CDLL:
             raise NativeUnavailable(f"the compiled stepper {path} could not be loaded: {exc}") from None
         lib.hybrid_flow.argtypes = [ctypes.POINTER(Context), ctypes.c_int]
         lib.hybrid_flow.restype = ctypes.c_int
-        lib.hybrid_initial_step.argtypes = [ctypes.POINTER(Context), ctypes.c_int]
-        lib.hybrid_initial_step.restype = ctypes.c_double
-        lib.hybrid_crossing.argtypes = [ctypes.POINTER(Context), ctypes.c_int, ctypes.c_int] + [ctypes.c_double] * 7
+        lib.hybrid_crossing.argtypes = [ctypes.POINTER(Context), ctypes.c_int, ctypes.c_int] + [ctypes.c_double] * 3
         lib.hybrid_crossing.restype = ctypes.c_double
         _LIBRARY = lib
     return _LIBRARY
@@ -138,9 +137,6 @@ class ModeStepper:
         self.scratch, self.R = arrays["scratch"], arrays["R"][:7 * m]
         self.ts, self.ys, self.qs = arrays["ts"], arrays["ys"], arrays["qs"]
 
-    def initial_step(self) -> float:
-        return float(self.lib.hybrid_initial_step(self.ref, self.nc))
-
     def run(self) -> int:
         self.located = None
         return int(self.lib.hybrid_flow(self.ref, self.nc))
@@ -156,18 +152,25 @@ class ModeStepper:
         self.located = (self.ctx.t_old, self.ctx.t)
         return RkDenseOutput(self.ctx.t_old, self.ctx.t, self.y_old.copy(), Q)
 
-    def crossing(self, k: int, t_a: float, t_b: float, g_a: float, g_b: float, xtol: float, rtol: float,
-                 side: float) -> tuple[float, np.ndarray, np.ndarray] | None:
-        """Where relation k crosses in [t_a, t_b], as hybrid.locate.Scanner.locate takes it (the
-        zero by Brent's method, as scipy's brentq with these tolerances; then locate.far_side and
-        locate.first_far), on the last step's dense output: (the time, the continuous state and
-        the full relation state there); None when [t_a, t_b] is not in that step.  The state is
-        the C interpolation's, which may differ from numpy's (hybrid.interpolant) in the last
-        bit: the decisions at the crossing read this state, the one the crossing was decided on."""
+    def bracket(self, t_a: float, t_b: float, xtol: float, rtol: float) -> bool:
+        """Set the bracket [t_a, t_b] that :meth:`crossing` searches and its tolerances; False
+        (and nothing set) when it is not in the last step, whose dense output the search reads."""
         step = self.located
         if step is None or not (step[0] <= t_a and t_b <= step[1]):
-            return None
-        root = float(self.lib.hybrid_crossing(self.ref, self.nc, k, t_a, t_b, g_a, g_b, xtol, rtol, side))
+            return False
+        ctx = self.ctx
+        ctx.bracket_a, ctx.bracket_b, ctx.xtol, ctx.root_rtol = t_a, t_b, xtol, rtol
+        return True
+
+    def crossing(self, k: int, g_a: float, g_b: float, side: float) -> tuple[float, np.ndarray, np.ndarray]:
+        """Where relation k crosses in the bracket (:meth:`bracket`, where its values are g_a and
+        g_b), as hybrid.locate.Scanner.locate takes it (the zero by Brent's method, as scipy's
+        brentq with these tolerances; then locate.far_side and locate.first_far, ``side`` being
+        the sign of g_b), on the last step's dense output: (the time, the continuous state and
+        the full relation state there).  The state is the C interpolation's, which may differ
+        from numpy's (hybrid.interpolant) in the last bit: the decisions at the crossing read this
+        state, the one the crossing was decided on."""
+        root = self.lib.hybrid_crossing(self.ref, self.nc, k, g_a, g_b, side)
         return root, self.scratch[:self.nc].copy(), self.R.copy()
 
     def dense_outputs(self, count: int, t_old: float, y_old: np.ndarray) -> list[RkDenseOutput]:
@@ -220,7 +223,7 @@ class CompiledFlow:
         base = counts["steps"]
         ctx.steps_left = self.max_steps - base if self.max_steps is not None else -1
         first = self.first_step_at(t)
-        ctx.h_abs = first if first is not None else stepper.initial_step()
+        ctx.h_abs = first if first is not None else -1.0  # (-1: the C stepper selects it, as scipy does)
         if rt.m:
             # (z holds (t, x): start_flow loaded it)
             rt.prev[0] = t

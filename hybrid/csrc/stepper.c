@@ -40,7 +40,8 @@ typedef struct {
     double *ts, *ys, *qs; /* the buffer: capacity samples (qs: 4n each when store_dense) */
     int n, m, capacity, store_dense, count, crawling, crawl_steps;
     long long nfev, steps, steps_left; /* steps_left < 0: no budget */
-    double t, t_old, h_abs, t_bound, rtol, atol, max_step, crawl;
+    double t, t_old, h_abs, t_bound, rtol, atol, max_step, crawl; /* h_abs < 0: select_initial_step's */
+    double bracket_a, bracket_b, xtol, root_rtol; /* the bracket hybrid_crossing searches, and its tolerances */
 } Context;
 
 static const double C_[6] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0};
@@ -87,7 +88,7 @@ static double rms(const double *x, int n) {
 }
 
 /* scipy.integrate._ivp.common.select_initial_step with order 4 (RK45's error estimator). */
-double hybrid_initial_step(Context *c, int nc) {
+static double select_initial_step(Context *c, int nc) {
     int n = c->n;
     double interval = fabs(c->t_bound - c->t);
     if (interval == 0.0) return 0.0;
@@ -191,6 +192,7 @@ static void dense_coefficients(const Context *c, double *out) {
 int hybrid_flow(Context *c, int nc) {
     int m = c->m, n = c->n;
     c->count = 0;
+    if (c->h_abs < 0) c->h_abs = select_initial_step(c, nc);
     while (c->count < c->capacity) {
         int code = rk_step(c, nc);
         if (code == TOO_SMALL) return TOO_SMALL;
@@ -305,13 +307,13 @@ static double hybrid_root(Context *c, int nc, int k, double a, double b, double 
     return b;
 }
 
-/* A crossing of relation k in [a, b] as hybrid.locate.Scanner.locate takes it: Brent's zero,
+/* A crossing of relation k in [a, b] (the context's bracket) as hybrid.locate.Scanner.locate takes it: Brent's zero,
    then the first time from it towards b with the sign ``side`` of b (locate.far_side: brentq
    may stop on either side), then moved back to the first such float after ``near``
    (locate.first_far).  The state there is left in ``scratch``, its relation state in ``R``. */
-double hybrid_crossing(Context *c, int nc, int k, double a, double b, double fa, double fb, double xtol, double rtol,
-                       double side) {
-    double root = hybrid_root(c, nc, k, a, b, fa, fb, xtol, rtol);
+double hybrid_crossing(Context *c, int nc, int k, double fa, double fb, double side) {
+    double a = c->bracket_a, b = c->bracket_b, xtol = c->xtol;
+    double root = hybrid_root(c, nc, k, a, b, fa, fb, xtol, c->root_rtol);
     /* far_side */
     if (!beyond(c, nc, k, root, side)) {
         double step = fmax(nextafter(fabs(root), INFINITY) - fabs(root), 5e-324), candidate = root;
