@@ -132,7 +132,7 @@ class Scanner:
         truth_b = rt.truth(t_b, R_b)
         flips = rt.changes(R_a, R_b, rt.truth(t_a, R_a), truth_b)
         found, disarmed = self.bracket(rt, _Lazy(dense), t_a, t_b, y_a, y_b, R_a.copy(), R_b.copy(), flips,
-                                       discrete, disarmed)
+                                       discrete, disarmed, truth_b)
         if found is not None:
             return found
         disarmed = rt.still_held(disarmed, truth_b)
@@ -222,22 +222,28 @@ class Scanner:
             return None, disarmed
         return self.bracket(rt, y_of, t_star, right_t, y_star, y_right, R_star, R_right, back, discrete, disarmed)
 
-    def bracket(self, rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed):
+    def bracket(self, rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed,
+                truth_right=None):
+        """``truth_right``: the truth at the right end, where the caller has it."""
+        if truth_right is None:
+            truth_right = rt.truth(right_t, R_right)
         flipped = flips.nonzero()[0]
         if (flipped.size == 1 and rt.ordered[flipped[0]] and not rt.is_event[flipped[0]]
-                and rt.quiet(rt.truth(right_t, R_right), disarmed)):
+                and rt.quiet(truth_right, disarmed)):
             # One inequality flipped and nothing holds after it: nothing could fire in
             # between, so there is no need to locate the flip.
             return None, disarmed
-        found = self.locate(rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed)
+        found = self.locate(rt, y_of, left_t, right_t, y_left, y_right, R_left, R_right, flips, discrete, disarmed,
+                            truth_right)
         return found, disarmed
 
     def locate(self, rt: ModeRuntime, y_of, t_a: float, t_b: float, y_a: np.ndarray, y_b: np.ndarray,
-               R_a: np.ndarray, R_b: np.ndarray, changed: np.ndarray, discrete: np.ndarray, disarmed: int | None):
+               R_a: np.ndarray, R_b: np.ndarray, changed: np.ndarray, discrete: np.ndarray, disarmed: int | None,
+               truth_b: np.ndarray):
         """Find, in time order, the crossings of the changed relations in [t_a, t_b];
         record the events among them, and return the first at which a guard is
         enabled, the invariant is left, or a terminal event stops the run (None if
-        nothing does)."""
+        nothing does); ``truth_b`` is the truth at t_b (from R_b)."""
         run, nc, m = self.run, self.run.nc, rt.m
         # Every point evaluated, by time: brentq's root is one of its own evaluations and is
         # then needed again (state and relations at the crossing), and the bracket's ends are
@@ -323,7 +329,6 @@ class Scanner:
             crossings.append((root, k, side_b))
             found[k] = root
         crossings.sort()
-        truth_b = rt.truth(t_b, R_b)
         handled, count = 0, len(crossings)
         while handled < count:
             # Crossings a few rounding errors apart are one event (e.g. a distance crossing a

@@ -238,26 +238,29 @@ class CompiledFlow:
             counts["nfev"] += ctx.nfev
             ctx.nfev = 0
             if count:
-                ts = stepper.ts[:count]
+                ts = stepper.ts[:count].tolist()
                 ys = stepper.ys[:count * nc].reshape(count, nc)
                 denses = stepper.dense_outputs(count, t_last, y_last) if keep else None
                 if self.t_eval is not None:
                     for k, dense in enumerate(denses):
-                        self.finish_segment(segment, dense, float(ts[k]))
-                        self.record_flow(float(dense.t_old), float(ts[k]), dense, ys[k].copy(), j, discrete)
+                        self.finish_segment(segment, dense, ts[k])
+                        self.record_flow(float(dense.t_old), ts[k], dense, ys[k].copy(), j, discrete)
                 else:
                     if keep:
                         segment.interpolants.extend(denses)
-                        segment.times.extend(ts.tolist())
-                    segment.t_end = float(ts[-1])
-                    rec.t.extend(ts.tolist())
+                        segment.times.extend(ts)
+                    segment.t_end = ts[-1]
+                    rec.t.extend(ts)
                     rec.j.extend([j] * count)
                     rec.mode.extend([mode] * count)
-                    block = np.empty((count, nc + nd))
-                    block[:, :nc] = ys
-                    block[:, nc:] = discrete
+                    if nd:
+                        block = np.empty((count, nc + nd))
+                        block[:, :nc] = ys
+                        block[:, nc:] = discrete
+                    else:
+                        block = ys.copy()
                     rec.x.extend(block)
-                t_last = float(ts[-1])
+                t_last = ts[-1]
                 if nc:
                     y_last = ys[-1].copy()
                 # The check flags every step at whose end a guard may hold: after a step it did
