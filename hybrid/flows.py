@@ -111,7 +111,7 @@ class Flows:
             # A purely discrete automaton: integrate a dummy zero state so that time still flows.
             y0 = d0 = np.zeros(1)
         else:
-            d0 = rt.driver[0](t, y0)
+            d0 = rt.flow().copy()  # (the rate at z, which holds (t, x))
             if not finite(d0):
                 self.check_finite(d0, f"the flow of mode '{self.mode}'", t, x)
         segment = Segment(j, self.mode, t, t, [t], [], discrete)
@@ -222,7 +222,8 @@ class Flows:
         """One accepted step from (t_prev, y_prev) to (t_new, y_new): the per-step check (already
         evaluated into ``rt.check.results`` when ``checked``), and on a flagged step the scanner
         on the step's dense output (``dense_of()``).  Returns (outcome, disarmed, dense):
-        outcome is what :meth:`flow` returns when the step ends the flow, else None."""
+        outcome is what :meth:`flow` returns when the step ends the flow, else None; dense is
+        the step's dense output where it was made (else None)."""
         nc, z = self.nc, self.z
         dense = None
         if rt.m:
@@ -242,17 +243,32 @@ class Flows:
                 flagged, direct, uncertain = rt.flagged() if rt.two_tier else (True, status[2] != 0.0,
                                                                                status[3] != 0.0)
             if flagged:
-                dense = dense_of()
                 if direct:
+                    # The dense output made only if the step's crossings are located in Python, or
+                    # the run keeps it (the compiled path locates them in C), and once: DOP853's
+                    # costs three evaluations of the flow.
+                    made: list = []
+                    make = dense_of
+
+                    def dense_once():
+                        if not made:
+                            made.append(make())
+                        return made[0]
+
                     self.counts["direct_steps"] += 1
-                    event = self.scanner.direct(rt, dense, t_prev, y_prev, t_new, y_new, rt.prev[4:],
+                    event = self.scanner.direct(rt, dense_once, t_prev, y_prev, t_new, y_new, rt.prev[4:],
                                                 current, discrete, disarmed)
+                    dense = made[0] if made else None
+                    dense_of = dense_once
                 else:
+                    dense = dense_of()
                     self.counts["scanned_steps"] += 1
                     event = self.scanner.step(rt, dense, t_prev, y_prev, t_new, y_new, discrete,
                                               disarmed, resolved=not uncertain)
                 t_event, y_event, disarmed, stop, enabled = event
                 if stop is not None:
+                    if dense is None and (self.dense_output or self.t_eval is not None):
+                        dense = dense_of()
                     x_event = np.concatenate([y_event, discrete])
                     if self.t_eval is not None:
                         # the requested times of this step before the event (found by a new user:

@@ -92,16 +92,16 @@ def first_far(f: Callable[[float], float], far: float, near: float, side: float)
 
 
 class _Lazy:
-    """``scalar_interpolant(dense)``, made at its first call: a step located in C never calls it."""
+    """``scalar_interpolant(dense_of())``, made at its first call: a step located in C never calls it."""
 
-    __slots__ = ("dense", "interpolant")
+    __slots__ = ("dense_of", "interpolant")
 
-    def __init__(self, dense) -> None:
-        self.dense, self.interpolant = dense, None
+    def __init__(self, dense_of) -> None:
+        self.dense_of, self.interpolant = dense_of, None
 
     def __call__(self, t: float) -> np.ndarray:
         if self.interpolant is None:
-            self.interpolant = scalar_interpolant(self.dense)
+            self.interpolant = scalar_interpolant(self.dense_of())
         return self.interpolant(t)
 
 
@@ -124,14 +124,16 @@ class Scanner:
             return found
         return None, None, disarmed, None, None
 
-    def direct(self, rt: ModeRuntime, dense, t_a: float, y_a: np.ndarray, t_b: float, y_b: np.ndarray,
+    def direct(self, rt: ModeRuntime, dense_of, t_a: float, y_a: np.ndarray, t_b: float, y_b: np.ndarray,
                R_a: np.ndarray, R_b: np.ndarray, discrete: np.ndarray, disarmed: int | None):
         """A step whose every moving relation crosses exactly once (``step_check``'s
         ``direct``): its flips are located on the whole step, with the ends' (reduced)
-        relation states, as a scan would locate them on the one sub-interval holding them."""
+        relation states, as a scan would locate them on the one sub-interval holding them.
+        ``dense_of()`` gives the step's dense output (called only if a crossing is located in
+        Python)."""
         truth_b = rt.truth(t_b, R_b)
         flips = rt.changes(R_a, R_b, rt.truth(t_a, R_a), truth_b)
-        found, disarmed = self.bracket(rt, _Lazy(dense), t_a, t_b, y_a, y_b, R_a.copy(), R_b.copy(), flips,
+        found, disarmed = self.bracket(rt, _Lazy(dense_of), t_a, t_b, y_a, y_b, R_a.copy(), R_b.copy(), flips,
                                        discrete, disarmed, truth_b)
         if found is not None:
             return found

@@ -131,7 +131,8 @@ class ModeStepper:
         self.ref = ctypes.byref(ctx)
         self.store_dense = store_dense
         self.settings = None  # whose run settings ctx holds (hybrid.stepper.CompiledFlow)
-        self.located: tuple[float, float] | None = None
+        self.located: tuple[float, float] | None = None  # the step load_last gave the C search
+        self.last: tuple | None = None
         self.n, self.nc = n, nc
         self.y, self.f, self.y_old, self.Q = arrays["y"], arrays["f"], arrays["y_old"], arrays["Q"]
         self.scratch, self.R = arrays["scratch"], arrays["R"][:7 * m]
@@ -141,16 +142,20 @@ class ModeStepper:
         self.located = None
         return int(self.lib.hybrid_flow(self.ref, self.nc))
 
-    def dense_of_last(self) -> RkDenseOutput:
-        """The dense output of the step just taken (t_old to t), on which :meth:`crossing`
-        works too.  Its coefficients are scipy's own product ``K.T @ P`` of the step's stages,
-        not the C loop's sum (dense_coefficients): a last-bit difference there moved a crossing that
-        lies on an input's break to the float before it, a piece too early (found by a review)."""
-        n = self.n
-        Q = self.arrays["K"].reshape(7, n).T.dot(RK45.P)
+    def load_last(self) -> None:
+        """Give the C search the dense output of the step just taken (t_old to t), on which
+        :meth:`crossing` works.  Its coefficients are scipy's own product ``K.T @ P`` of the
+        step's stages, not the C loop's sum (dense_coefficients): a last-bit difference there moved
+        a crossing that lies on an input's break to the float before it, a piece too early (found
+        by a review)."""
+        Q = self.arrays["K"].reshape(7, self.n).T.dot(RK45.P)
         self.Q[:] = Q.reshape(-1)
+        self.last = (self.ctx.t_old, self.ctx.t, self.y_old.copy(), Q)
         self.located = (self.ctx.t_old, self.ctx.t)
-        return RkDenseOutput(self.ctx.t_old, self.ctx.t, self.y_old.copy(), Q)
+
+    def dense_of_last(self) -> RkDenseOutput:
+        """The dense output of the step :meth:`load_last` gave the C search."""
+        return RkDenseOutput(*self.last)
 
     def bracket(self, t_a: float, t_b: float, xtol: float, rtol: float) -> bool:
         """Set the bracket [t_a, t_b] that :meth:`crossing` searches and its tolerances; False
@@ -272,6 +277,7 @@ class CompiledFlow:
                 y_prev = stepper.y_old[:nc].copy()
                 if self.max_steps is not None or self.time_limit is not None:
                     self.watch(ctx.t_old, t_new, y_new, discrete, None)
+                stepper.load_last()
                 outcome, disarmed, dense = self.after_step(rt, segment, ctx.t_old, y_prev, t_new, y_new, discrete,
                                                         disarmed, stepper.dense_of_last, j, checked=True)
                 if outcome is not None:
