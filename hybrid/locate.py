@@ -133,8 +133,9 @@ class Scanner:
         Python)."""
         truth_b = rt.truth(t_b, R_b)
         flips = rt.changes(R_a, R_b, rt.truth(t_a, R_a), truth_b)
-        found, disarmed = self.bracket(rt, _Lazy(dense_of), t_a, t_b, y_a, y_b, R_a.copy(), R_b.copy(), flips,
-                                       discrete, disarmed, truth_b)
+        # (R_a and R_b are the per-step check's buffers, which nothing writes while the step is located)
+        found, disarmed = self.bracket(rt, _Lazy(dense_of), t_a, t_b, y_a, y_b, R_a, R_b, flips, discrete, disarmed,
+                                       truth_b)
         if found is not None:
             return found
         disarmed = rt.still_held(disarmed, truth_b)

@@ -297,7 +297,9 @@ class Run(Flows, CompiledFlow, RecordedEvents):
                 raise KeyError(f"no mode of '{automaton.name}' has an output '{name}'")
             return values
 
-        jumps, segments, events = rec.jumps, rec.segments, rec.events
+        jumps = [Jump(t, j, source, target, label, rec.named(pre), rec.named(post))
+                 for t, j, source, target, label, pre, post in rec.jumps]
+        segments, events = rec.segments, rec.events
         if sign < 0:
             jumps = [Jump(-jp.t, jp.j, jp.source, jp.target, jp.label, jp.pre, jp.post) for jp in jumps]
             events = [EventRecord(-ev.t, ev.j, ev.mode, ev.name, ev.direction, ev.state) for ev in events]
@@ -469,7 +471,8 @@ class Run(Flows, CompiledFlow, RecordedEvents):
                 raise self.fail(f"the reset of transition '{tr.name}' gives discrete state '{bad}' a "
                                 f"non-integer value", t, x)
             post[self.nc:] = rounded
-        self.rec.jumps.append(Jump(float(t), j, tr.source, tr.target, tr.name, self.rec.named(x), self.rec.named(post)))
+        # (the Jump, with its states by name, is made with the trajectory: a run never mutates x or post)
+        self.rec.jumps.append((float(t), j, tr.source, tr.target, tr.name, x, post))
         return post
 
 

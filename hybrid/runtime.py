@@ -15,7 +15,7 @@ from .analysis import ModeInfo, TransitionInfo
 from .compile import Evaluator
 from .crossing import split
 from .expr import RelationKinds, relations
-from .trajectory import Jump, Segment
+from .trajectory import Segment
 
 EPS = float(np.finfo(float).eps)
 
@@ -193,7 +193,7 @@ class Recorder:
         self.j: list[int] = []
         self.mode: list[str] = []
         self.x: list[np.ndarray] = []
-        self.jumps: list[Jump] = []
+        self.jumps: list[tuple] = []  # (t, j, source, target, label, pre, post): Jumps made by the trajectory
         self.segments: list[Segment] = []
         self.events: list = []
         self.names = tuple(names)
