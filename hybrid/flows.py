@@ -132,7 +132,7 @@ class Flows:
         """Integrate from (t, x) until a guard becomes enabled, the invariant
         would be left, a terminal event occurs, or t_final; ``start`` holds the
         relation state at (t, x).  Returns (t, x, disarmed, stop, enabled)."""
-        nc, nd, z = self.nc, self.nd, self.z
+        nc, nd = self.nc, self.nd
         segment, y0, _, discrete, early = self.start_flow(rt, t, x, j, disarmed)
         if early is not None:
             return early
@@ -151,7 +151,6 @@ class Flows:
             self.load(t, x)
             rt.prev[0] = t
             rt.prev[4:] = start
-            rt.Z[:] = z  # discrete states and parameters stay put during the flow
         t_prev, y_prev = t, y0[:nc].copy()
         stalled = crawling = 0
         budgets = self.max_steps is not None or self.time_limit is not None

@@ -145,7 +145,10 @@ class Scanner:
 
     def interval(self, rt, dense, y_of, t_a, y_a, t_b, y_b, discrete, disarmed, limit, resolved):
         run, nc = self.run, self.run.nc
-        Z = rt.Z  # its discrete and parameter columns are set when the flow starts
+        Z = rt.Z
+        # the discrete, parameter and input columns of z, which stay put during a flow (its time
+        # and continuous columns are the scan's own, below)
+        Z[:] = run.z
         ts = t_a + (t_b - t_a) * rt.fractions
         ts[-1] = t_b
         Z[:, 0] = ts

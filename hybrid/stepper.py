@@ -233,7 +233,6 @@ class CompiledFlow:
             # (z holds (t, x): start_flow loaded it)
             rt.prev[0] = t
             rt.prev[4:] = start
-            rt.Z[:] = z
         t_last, y_last = t, y0.copy()
         mode, rec = self.mode, self.rec
         while True:
