@@ -13,6 +13,8 @@ CasADi functions on it.
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -81,9 +83,10 @@ class Analysis:
     #: number of a concrete non-urgent transition -> position in z of its deadline
     deadline_slots: dict = field(default_factory=dict)
 
-    @property
+    @functools.cached_property
     def parameters_end(self) -> int:
-        """Where the parameters end in z (inputs and deadlines follow)."""
+        """Where the parameters end in z (inputs and deadlines follow); remembered (a CasADi
+        shape costs microseconds, and every run asks)."""
         return self.z.shape[0] - 3 * len(self.input_slots) - len(self.deadline_slots)
 
 

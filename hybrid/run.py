@@ -87,7 +87,8 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         self.exact_jacobian = jacobian == "exact" and issubclass(method, (integrate.Radau, integrate.BDF,
                                                                           integrate.LSODA))
         for name, value in (("rtol", rtol), ("atol", atol), ("event_tol", event_tol)):
-            if not (np.ndim(value) == 0 and float(value) >= 0 and math.isfinite(float(value))):
+            scalar = type(value) is float or np.ndim(value) == 0
+            if not (scalar and float(value) >= 0 and math.isfinite(float(value))):
                 raise ModelError(f"simulate: {name} must be a finite number >= 0, got {value!r}")
         if not float(atol) > 0:
             # With atol = 0 scipy's error norm divides by |y|: LSODA fails with "illegal input", and
@@ -149,7 +150,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         # The run's buffer z and its modes' evaluators, kept from an earlier run of the same compiled
         # automaton and tolerances where one has ended (making them cost about 1 ms a run: an eighth
         # of the ball's 40 bounces on the compiled path); z is cleared for this run.
-        self.workspace = _Workspace.take(comp, (self.event_tol, self.event_samples, float(rtol), float(np.max(atol))))
+        self.workspace = _Workspace.take(comp, (self.event_tol, self.event_samples, float(rtol), float(atol)))
         self.z = self.workspace.z
         self.z[1 + self.nc + self.nd:analysis.parameters_end] = parameter_vector(automaton, dict(params or {}))
         if inputs and not automaton.inputs:
