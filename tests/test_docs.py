@@ -308,13 +308,15 @@ def test_the_compiled_stepper_figures_are_the_benchmark_results():
     ball, thermostat = (next(r for r in data["rows"] if r["problem"].startswith(name)) for name in ("ball", "thermostat"))
     # 5x at equal accuracy: against both hand loops of equal accuracy
     met = {name: tables.worst_speedup(r) >= 5.0 for name, r in (("ball", ball), ("thermostat", thermostat))}
-    margin = tables.margin(thermostat)
+    # the margin quoted is the smaller of the two problems'
+    closer, margin = min((("ball", tables.margin(ball)), ("thermostat", tables.margin(thermostat))), key=lambda c: c[1])
     assert (f"the thermostat is {thermostat['speedup_vs_hand_RK45']:.1f}× the hand loop of equal accuracy with RK45" in prose
             and f"{thermostat['speedup_vs_hand_LSODA_equal']:.2f}× hand LSODA at equal accuracy "
                 f"({thermostat['speedup_vs_hand_LSODA']:.1f}× hand LSODA at the same, looser, tolerances)" in prose
             and f"the ball {ball['speedup_vs_hand_RK45']:.1f}× and {ball['speedup_vs_hand_LSODA_equal']:.1f}× "
                 f"({ball['speedup_vs_hand_LSODA']:.1f}×)" in prose
-            and f"The thermostat's margin is {margin:.0f} % above 5×" in prose
+            and (f"The {closer}'s margin is {margin:.0f} % above 5×" in prose if margin >= 0 else
+                 f"The {closer} is {-margin:.0f} % below 5×" in prose)
             and f"({ball['steps']} steps for {ball['events']} bounces" in prose)
     assert ("3× the scipy path on navigation is met" in prose) == (nav["speedup_vs_scipy_path"] >= 3.0)
     claim = {(True, True): "is met on the ball and the thermostat",

@@ -33,7 +33,7 @@ def compiled_tables(data: dict) -> str:
         for r in data["rows"])
     nav = data["navigation"]
     ball, therm = (next(r for r in data["rows"] if r["problem"].startswith(name)) for name in ("ball", "thermostat"))
-    above = margin(therm)
+    margins = {"ball": margin(ball), "thermostat": margin(therm)}
     return f"""repeats {data['repeats']}, rtol {data['rtol']:g}, atol {data['atol']:g}, navigation repeats {nav['repeats']}
 
 {rows}
@@ -42,7 +42,7 @@ def compiled_tables(data: dict) -> str:
 
 thermostat {therm['speedup_vs_hand_RK45']:.1f}× RK45, {therm['speedup_vs_hand_LSODA_equal']:.1f}× LSODA equal, \
 {therm['speedup_vs_hand_LSODA']:.1f}× LSODA same tolerances; ball {ball['speedup_vs_hand_RK45']:.1f}×, \
-{ball['speedup_vs_hand_LSODA_equal']:.1f}× ({ball['speedup_vs_hand_LSODA']:.1f}×); thermostat margin {above:.0f} %; \
+{ball['speedup_vs_hand_LSODA_equal']:.1f}× ({ball['speedup_vs_hand_LSODA']:.1f}×); margins above 5×: ball {margins['ball']:.0f} %, thermostat {margins['thermostat']:.0f} %; \
 ball {ball['steps']} steps for {ball['events']} bounces"""
 
 
