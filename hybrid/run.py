@@ -12,6 +12,7 @@ construction; times are mapped back when the trajectory is made.
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time as clock
 from collections.abc import Mapping
@@ -147,29 +148,31 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         analysis = comp.analysis
         self.analysis = analysis
         self.nc, self.nd = analysis.n_continuous, analysis.n_discrete
-        # The run's buffer z and its modes' evaluators, kept from an earlier run of the same compiled
-        # automaton and tolerances where one has ended (making them cost about 1 ms a run: an eighth
-        # of the ball's 40 bounces on the compiled path); z is cleared for this run.
-        self.workspace = _Workspace.take(comp, (self.event_tol, self.event_samples, float(rtol), float(atol)))
-        self.z = self.workspace.z
-        self.z[1 + self.nc + self.nd:analysis.parameters_end] = parameter_vector(automaton, dict(params or {}))
+        parameters = parameter_vector(automaton, dict(params or {}))
         if inputs and not automaton.inputs:
             raise ModelError(f"simulate: inputs given, but '{automaton.name}' declares no inputs")
         # self.tf is the run's end; self.horizon the end of the inputs' current pieces, where a
         # flow stops so that the next pieces are loaded (hybrid.signals).
         self.horizon = self.tf
         self.schedule = InputSchedule(automaton.inputs, inputs, self.sign) if automaton.inputs else None
-        if self.schedule is not None:
-            self.advance_inputs(self.t0)
         self.policy = Policy(policy, analysis, self.tf)
         if analysis.deadline_slots and self.sign < 0:
             raise ModelError("simulate: a backward run of an automaton with non-urgent transitions is not "
                              "supported (when a may transition fires is chosen forward in time)")
-        self.runtime = self.workspace.runtimes
         self.x = self._initial_state(x0)
         self.mode = mode or automaton.initial["mode"]
         if self.mode not in analysis.modes:
             raise ModelError(f"simulate: mode '{self.mode}' does not exist")
+        # The run's buffer z and its modes' evaluators, kept from an earlier run of the same compiled
+        # automaton and tolerances where one has ended (making them cost about 1 ms a run: an eighth
+        # of the ball's 40 bounces on the compiled path); z is cleared for this run.  Taken after
+        # every check above, so that a run refused holds none.
+        self.workspace = _Workspace.take(comp, (self.event_tol, self.event_samples, float(rtol), float(atol)))
+        self.z = self.workspace.z
+        self.z[1 + self.nc + self.nd:analysis.parameters_end] = parameters
+        self.runtime = self.workspace.runtimes
+        if self.schedule is not None:
+            self.advance_inputs(self.t0)
         self.rec = Recorder(automaton.all_states)
         self.scanner = Scanner(self)
         self.progress = None
@@ -491,6 +494,16 @@ class _Runtimes(dict):
 
 
 _WORKSPACES = threading.Lock()  # the workspaces kept, taken and given back by one thread at a time
+
+
+def _new_lock() -> None:
+    # A process forked while another thread held the lock would inherit it held (found by a review)
+    global _WORKSPACES
+    _WORKSPACES = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_new_lock)
 
 
 class _Workspace:

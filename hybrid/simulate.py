@@ -92,8 +92,9 @@ def simulate(
     once by the system's C compiler and cached on disk, hybrid.native; the same results bit
     for bit), falling back with a warning where no compiler works.  ``backend="compiled"``
     also steps the flows in C (hybrid.stepper): Dormand-Prince 5(4) with scipy's RK45 rules,
-    so the same steps as ``method="RK45"`` to rounding and the same decisions, several times
-    faster; ``method`` is then RK45 (the default with this backend; another is refused), and
+    so the same steps as ``method="RK45"`` to rounding and the same decisions (but where a
+    guard reaches its boundary within an ulp of an input's break: the two may then decide on
+    either side), several times faster; ``method`` is then RK45 (the default with this backend; another is refused), and
     without a compiler the run is scipy's RK45, with a warning.  ``method`` defaults to LSODA.
 
     >>> import hybrid

@@ -121,3 +121,39 @@ def test_a_sweep_over_tolerances_keeps_a_bounded_number_of_workspaces():
         hybrid.simulate(BALL, 2.0, rtol=10.0 ** -(3 + k / 4))
     assert len(vars(compiled(BALL))["_hybrid_workspaces"]) == _Workspace.KEYS
     assert kept(BALL) == _Workspace.KEYS
+
+
+def test_a_refused_run_holds_no_workspace():
+    """Found by a review: a run refused in its set-up (here an unknown mode) had taken a workspace
+    and never gave it back."""
+    forget(BALL)
+    hybrid.simulate(BALL, 2.0)
+    ((key, (workspace,)),) = vars(compiled(BALL))["_hybrid_workspaces"].items()
+    with pytest.raises(hybrid.ModelError, match="mode 'nowhere' does not exist"):
+        hybrid.simulate(BALL, 2.0, mode="nowhere")
+    assert vars(compiled(BALL))["_hybrid_workspaces"] == {key: [workspace]}
+
+
+def _simulate_in_child(queue) -> None:
+    queue.put(len(hybrid.simulate(BALL, 3.0).jumps))
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
+def test_a_process_forked_while_the_workspaces_are_locked_can_simulate():
+    """Found by a review: a process forked while another thread held the workspaces' lock
+    inherited it held, and its first run would wait for ever."""
+    import multiprocessing
+
+    import hybrid.run
+
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    with hybrid.run._WORKSPACES:
+        child = context.Process(target=_simulate_in_child, args=(queue,))
+        child.start()
+    child.join(timeout=60)
+    try:
+        assert child.exitcode == 0 and queue.get(timeout=5) == len(hybrid.simulate(BALL, 3.0).jumps)
+    finally:
+        if child.is_alive():
+            child.kill()
