@@ -274,7 +274,7 @@ class Flows:
                         # they were lost, the step returning before record_flow)
                         self.record_requested(t_prev, t_event, dense, j, discrete, closed=False)
                     self.finish_segment(segment, dense, t_event)
-                    self.rec.add(t_event, j, self.mode, x_event)
+                    self.rec.add(t_event, j, self.mode, x_event, fresh=True)
                     return (t_event, x_event, disarmed, stop, enabled), disarmed, dense
             else:
                 if disarmed is not None:

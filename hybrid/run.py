@@ -378,7 +378,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
                     held = self.twin(self.analysis.transitions[disarmed], tr.target)
                 disarmed = held
                 self.mode = tr.target
-                self.rec.add(t, j, self.mode, x)
+                self.rec.add(t, j, self.mode, x, fresh=True)  # (the reset's own copy)
                 if self.policy.arms(self.mode):
                     self.policy.arm(self.mode, t, self.z, self.rec.named(x))
                 entered = True

@@ -198,11 +198,12 @@ class Recorder:
         self.events: list = []
         self.names = tuple(names)
 
-    def add(self, t: float, j: int, mode: str, x: np.ndarray) -> None:
+    def add(self, t: float, j: int, mode: str, x: np.ndarray, fresh: bool = False) -> None:
+        """One sample; ``fresh``: x is a float array nothing else holds or writes (kept, not copied)."""
         self.t.append(float(t))
         self.j.append(j)
         self.mode.append(mode)
-        self.x.append(np.array(x, dtype=float))
+        self.x.append(x if fresh else np.array(x, dtype=float))
 
     def named(self, x: np.ndarray) -> dict[str, float]:
         return dict(zip(self.names, x.tolist() if isinstance(x, np.ndarray) else map(float, x)))

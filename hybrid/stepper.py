@@ -262,8 +262,8 @@ class CompiledFlow:
                         block[:, :nc] = ys
                         block[:, nc:] = discrete
                     else:
-                        block = ys.copy()
-                    rec.x.extend(block)
+                        block = ys
+                    rec.x.extend(block.tolist())  # (rows as lists: a quarter of the cost of row views)
                 t_last = ts[-1]
                 if nc:
                     y_last = ys[-1].copy()
