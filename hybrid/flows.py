@@ -148,7 +148,6 @@ class Flows:
         counts = self.counts
         m = rt.m
         if m:
-            self.load(t, x)
             rt.prev[0] = t
             rt.prev[4:] = start
         t_prev, y_prev = t, y0[:nc].copy()

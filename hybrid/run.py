@@ -12,8 +12,6 @@ construction; times are mapped back when the trajectory is made.
 from __future__ import annotations
 
 import math
-import os
-import threading
 import time as clock
 from collections.abc import Mapping
 
@@ -27,6 +25,7 @@ from .expr import relations
 from .locate import Scanner
 from .model import Automaton
 from .runtime import ModeRuntime, Recorder, choose, finite
+from .workspace import Workspace
 from .policy import Policy
 from .signals import InputSchedule
 from .trajectory import EventRecord, HybridTrajectory, Jump, Segment
@@ -167,7 +166,7 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         # automaton and tolerances where one has ended (making them cost about 1 ms a run: an eighth
         # of the ball's 40 bounces on the compiled path); z is cleared for this run.  Taken after
         # every check above, so that a run refused holds none.
-        self.workspace = _Workspace.take(comp, (self.event_tol, self.event_samples, float(rtol), float(atol)))
+        self.workspace = Workspace.take(comp, (self.event_tol, self.event_samples, float(rtol), float(atol)))
         self.z = self.workspace.z
         self.z[1 + self.nc + self.nd:analysis.parameters_end] = parameters
         self.runtime = self.workspace.runtimes
@@ -478,75 +477,6 @@ class Run(Flows, CompiledFlow, RecordedEvents):
         # (the Jump, with its states by name, is made with the trajectory: a run never mutates x or post)
         self.rec.jumps.append((float(t), j, tr.source, tr.target, tr.name, x, post))
         return post
-
-
-class _Runtimes(dict):
-    """Mode name -> its ModeRuntime, made on first use (a navigation run visits a few of its
-    modes; making all of them cost 8 % of a campaign's run)."""
-
-    def __init__(self, make) -> None:
-        super().__init__()
-        self.make = make
-
-    def __missing__(self, name: str) -> ModeRuntime:
-        runtime = self[name] = self.make(name)
-        return runtime
-
-
-_WORKSPACES = threading.Lock()  # the workspaces kept, taken and given back by one thread at a time
-
-
-def _new_lock() -> None:
-    # A process forked while another thread held the lock would inherit it held (found by a review)
-    global _WORKSPACES
-    _WORKSPACES = threading.Lock()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_new_lock)
-
-
-class _Workspace:
-    """A run's buffer ``z`` and the ModeRuntimes bound to it, for one compiled automaton (the vm's
-    or the native view: each keeps its own) and one (event_tol, event_samples, rtol, atol).  A run
-    takes one that no other run holds, or makes one, and gives it back when it ends, so that
-    threads never share one.  What a ModeRuntime keeps of a run is made again for the next: z is
-    cleared, and the stepper driver (whose Jacobian counts into its run) dropped; the compiled
-    stepper's settings that depend on the run are set at the run's first flow (hybrid.stepper)."""
-
-    def __init__(self, comp, key: tuple) -> None:
-        self.comp, self.key = comp, key
-        self.z = np.zeros(comp.analysis.z.shape[0])
-        event_tol, samples, rtol, atol = key
-        modes = comp.analysis.modes
-        self.runtimes = _Runtimes(lambda name: ModeRuntime(modes[name], comp, self.z, event_tol, samples, rtol, atol))
-
-    #: Tolerance settings a compiled automaton keeps workspaces for, the latest used (a sweep over
-    #: many tolerances would otherwise keep one for each).
-    KEYS = 8
-
-    @classmethod
-    def take(cls, comp, key: tuple) -> "_Workspace":
-        # vars(): a NativeView hands unknown attributes to its Compiled, whose workspaces are the vm's
-        with _WORKSPACES:
-            kept = vars(comp).setdefault("_hybrid_workspaces", {})
-            free = kept.pop(key, [])
-            kept[key] = free  # (now the latest)
-            while len(kept) > cls.KEYS:
-                del kept[next(iter(kept))]
-            workspace = free.pop() if free else None
-        if workspace is None:
-            return cls(comp, key)
-        workspace.z[:] = 0.0
-        for runtime in workspace.runtimes.values():
-            runtime.driver = None
-        return workspace
-
-    def give_back(self) -> None:
-        with _WORKSPACES:
-            free = vars(self.comp)["_hybrid_workspaces"].get(self.key)
-            if free is not None and self not in free:  # (None: its settings were dropped meanwhile)
-                free.append(self)
 
 
 def _mirrored(seg: Segment) -> Segment:

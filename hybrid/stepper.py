@@ -130,8 +130,8 @@ class ModeStepper:
         ctx.capacity, ctx.store_dense = CAPACITY, int(store_dense)
         self.ref = ctypes.byref(ctx)
         self.store_dense = store_dense
-        self.settings = None  # whose run settings ctx holds (hybrid.stepper.CompiledFlow)
-        self.located: tuple[float, float] | None = None  # the step load_last gave the C search
+        self.configured = False  # ctx holds the run's settings (hybrid.workspace resets it)
+        # (t_old, t, y_old, Q) of the step load_last gave the C search (None: none since run())
         self.last: tuple | None = None
         self.n, self.nc = n, nc
         self.y, self.f, self.y_old, self.Q = arrays["y"], arrays["f"], arrays["y_old"], arrays["Q"]
@@ -139,7 +139,7 @@ class ModeStepper:
         self.ts, self.ys, self.qs = arrays["ts"], arrays["ys"], arrays["qs"]
 
     def run(self) -> int:
-        self.located = None
+        self.last = None
         return int(self.lib.hybrid_flow(self.ref, self.nc))
 
     def load_last(self) -> None:
@@ -151,7 +151,6 @@ class ModeStepper:
         Q = self.arrays["K"].reshape(7, self.n).T.dot(RK45.P)
         self.Q[:] = Q.reshape(-1)
         self.last = (self.ctx.t_old, self.ctx.t, self.y_old.copy(), Q)
-        self.located = (self.ctx.t_old, self.ctx.t)
 
     def dense_of_last(self) -> RkDenseOutput:
         """The dense output of the step :meth:`load_last` gave the C search."""
@@ -160,7 +159,7 @@ class ModeStepper:
     def bracket(self, t_a: float, t_b: float, xtol: float, rtol: float) -> bool:
         """Set the bracket [t_a, t_b] that :meth:`crossing` searches and its tolerances; False
         (and nothing set) when it is not in the last step, whose dense output the search reads."""
-        step = self.located
+        step = self.last
         if step is None or not (step[0] <= t_a and t_b <= step[1]):
             return False
         ctx = self.ctx
@@ -214,12 +213,12 @@ class CompiledFlow:
         if stepper is None or stepper.store_dense != keep:
             stepper = rt.stepper = ModeStepper(rt, self.comp, z, nc, keep)
         ctx = stepper.ctx
-        if stepper.settings is not self.counts:
+        if not stepper.configured:
             # the run's settings, at its first flow in the mode (the stepper is kept with its mode's
-            # runtime from run to run, hybrid.run: ``counts`` is the run's own dictionary)
+            # runtime from run to run: hybrid.workspace)
             ctx.rtol, ctx.atol, ctx.max_step = self.stepper_rtol, self.options["atol"], self.options["max_step"]
             ctx.crawl, ctx.crawl_steps = self.crawl_length(), CRAWL_STEPS
-            stepper.settings = self.counts
+            stepper.configured = True
         ctx.t, ctx.t_bound = t, self.horizon
         stepper.y[:] = y0
         stepper.f[:] = rate

@@ -1,5 +1,5 @@
 """A run's buffer and its modes' evaluators are kept for the next run of the same compiled
-automaton (hybrid.run._Workspace, which saves about 1 ms a run).  Nothing of one run may reach the
+automaton (hybrid.workspace, which saves about 1 ms a run).  Nothing of one run may reach the
 next: every run here is compared, to the bit, with the same run made with no workspace kept; and
 runs in threads at once never share one."""
 
@@ -12,6 +12,7 @@ import pytest
 
 import hybrid
 from hybrid.compile import compiled
+from hybrid import workspace
 from hybrid.errors import SimulationError
 from models import bouncing_ball, thermostat
 
@@ -24,13 +25,12 @@ def forget(model) -> None:
         comp = compiled(model, reverse=reverse)
         for view in (comp, comp._native):
             if view is not None:
-                vars(view).pop("_hybrid_workspaces", None)
+                workspace.forget(view)
 
 
 def kept(model) -> int:
     comp = compiled(model)
-    return sum(len(free) for view in (comp, comp._native) if view is not None
-               for free in vars(view).get("_hybrid_workspaces", {}).values())
+    return sum(workspace.kept(view) for view in (comp, comp._native) if view is not None)
 
 
 def fingerprint(traj) -> tuple:
@@ -114,13 +114,11 @@ def test_runs_in_threads_at_once_do_not_share_a_workspace():
 
 
 def test_a_sweep_over_tolerances_keeps_a_bounded_number_of_workspaces():
-    from hybrid.run import _Workspace
-
     forget(BALL)
-    for k in range(3 * _Workspace.KEYS):
+    for k in range(3 * workspace.Workspace.KEYS):
         hybrid.simulate(BALL, 2.0, rtol=10.0 ** -(3 + k / 4))
-    assert len(vars(compiled(BALL))["_hybrid_workspaces"]) == _Workspace.KEYS
-    assert kept(BALL) == _Workspace.KEYS
+    assert len(vars(compiled(BALL))["_hybrid_workspaces"]) == workspace.Workspace.KEYS
+    assert kept(BALL) == workspace.Workspace.KEYS
 
 
 def test_a_refused_run_holds_no_workspace():
@@ -128,10 +126,10 @@ def test_a_refused_run_holds_no_workspace():
     and never gave it back."""
     forget(BALL)
     hybrid.simulate(BALL, 2.0)
-    ((key, (workspace,)),) = vars(compiled(BALL))["_hybrid_workspaces"].items()
+    ((key, (kept_one,)),) = vars(compiled(BALL))["_hybrid_workspaces"].items()
     with pytest.raises(hybrid.ModelError, match="mode 'nowhere' does not exist"):
         hybrid.simulate(BALL, 2.0, mode="nowhere")
-    assert vars(compiled(BALL))["_hybrid_workspaces"] == {key: [workspace]}
+    assert vars(compiled(BALL))["_hybrid_workspaces"] == {key: [kept_one]}
 
 
 def _simulate_in_child(queue) -> None:
@@ -144,11 +142,9 @@ def test_a_process_forked_while_the_workspaces_are_locked_can_simulate():
     inherited it held, and its first run would wait for ever."""
     import multiprocessing
 
-    import hybrid.run
-
     context = multiprocessing.get_context("fork")
     queue = context.Queue()
-    with hybrid.run._WORKSPACES:
+    with workspace._LOCK:
         child = context.Process(target=_simulate_in_child, args=(queue,))
         child.start()
     child.join(timeout=60)
