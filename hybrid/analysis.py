@@ -23,7 +23,8 @@ import numpy as np
 
 from . import limits
 from .errors import ModelError
-from .expr import And, BoolExpr, Relation, Scope, parse_condition, parse_number, relations
+from .conditions import And, BoolExpr, Relation, relations
+from .expr import Scope, parse_condition, parse_number
 
 if TYPE_CHECKING:
     from .model import Automaton

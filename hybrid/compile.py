@@ -17,7 +17,7 @@ import numpy as np
 
 from . import crossing
 from .analysis import Analysis, ModeInfo, analyse
-from .expr import And, BoolExpr, IfElse, Not, Or, Relation
+from .conditions import And, BoolExpr, IfElse, Not, Or, Relation
 
 if TYPE_CHECKING:
     from .model import Automaton

@@ -2,7 +2,7 @@
 one or two buffer calls rather than dozens of small numpy operations.
 
 Every point carries, per relation ``g`` of a mode (kinds le/lt/eq/ne, see
-:mod:`hybrid.expr`), its *relation state* ``R = [g; r; c; j; s; n; truth]``:
+:mod:`hybrid.conditions`), its *relation state* ``R = [g; r; c; j; s; n; truth]``:
 the value, its first, second and third time derivatives along the flow
 (``r = dg/dt``, ``c``, ``j``: CasADi Jacobian-vector products), its scale
 ``s = |a| + |b|`` (for the comparison of ``a`` with ``b``), its noise
@@ -54,7 +54,7 @@ from collections.abc import Mapping, Sequence
 
 import casadi as ca
 
-from .expr import And, BoolExpr, IfElse, Not, Or, Relation
+from .conditions import And, BoolExpr, IfElse, Not, Or, Relation
 
 EPS = 2.0 ** -52
 # Up to this many relations in a mode, step_check makes the whole per-step test at once; above,

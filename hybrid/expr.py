@@ -7,9 +7,9 @@ are printed to the same text grammar.  Text is parsed with :mod:`ast` and a
 whitelist; nothing is ever evaluated by Python.
 
 Numeric expressions become ``casadi.SX`` scalars.  Boolean conditions (guards
-and invariants) become a small tree of :class:`Relation` atoms joined by
-``and``/``or``/``not``, which the simulator needs in that form: every relation
-is one zero-crossing function.
+and invariants) become a small tree of relation atoms joined by
+``and``/``or``/``not`` (hybrid.conditions), which the simulator needs in that
+form: every relation is one zero-crossing function.
 
 >>> import casadi as ca
 >>> x, v = symbols("x v")
@@ -17,6 +17,7 @@ is one zero-crossing function.
 '(-0.8)*v'
 >>> scope = Scope(names={"x": x, "v": v})
 >>> cond = parse("x <= 0 and v < 0", scope, where="guard")
+>>> from hybrid.conditions import relations
 >>> [str(r.g) for r in relations(cond)]
 ['x', 'v']
 """
@@ -36,6 +37,7 @@ from . import tables
 from .errors import ModelError
 from .grammar import parse_expression
 from .limits import MAX_EXPRESSION_CHARS, MAX_NUMBER, excerpt, shown
+from .conditions import And, BoolExpr, Const, IfElse, Not, Or, Relation, is_bool
 from .printing import to_text  # noqa: F401  (part of this module's interface: SX back to text)
 
 #: Functions a model expression may call, with their arity (None: two or more).
@@ -75,149 +77,10 @@ def symbols(names: str | Sequence[str]) -> tuple[ca.SX, ...]:
     return tuple(ca.SX.sym(name) for name in names)
 
 
-# ---------------------------------------------------------------- booleans
-
-
-@dataclass(frozen=True, eq=False)
-class Relation:
-    """One comparison, normalised to a zero-crossing function ``g``.
-
-    ``kind`` is ``"le"`` (holds iff g <= 0: ``a <= b`` and ``a >= b``),
-    ``"lt"`` (g < 0: ``a < b`` and ``a > b``), ``"eq"`` (g == 0) or ``"ne"``
-    (g != 0).  The simulator evaluates them with a tolerance
-    (docs/semantics.md): a closed relation holds up to ``tol`` past its
-    boundary, an open one only ``tol`` inside it.
-    """
-
-    g: ca.SX
-    kind: str
-    text: str
-    sx: ca.SX  # the comparison as written, for numeric use (strictness kept)
-    # |a| + |b| for the comparison of a with b: the magnitude against which g's rounding
-    # error, and so the relation's tolerance, is measured (docs/semantics.md).
-    scale: ca.SX | None = None
-
-    def to_sx(self) -> ca.SX:
-        return self.sx
-
-
-@dataclass(frozen=True, eq=False)
-class And:
-    items: tuple["BoolExpr", ...]
-
-    def to_sx(self) -> ca.SX:
-        out = self.items[0].to_sx()
-        for item in self.items[1:]:
-            out = ca.logic_and(out, item.to_sx())
-        return out
-
-
-@dataclass(frozen=True, eq=False)
-class Or:
-    items: tuple["BoolExpr", ...]
-
-    def to_sx(self) -> ca.SX:
-        out = self.items[0].to_sx()
-        for item in self.items[1:]:
-            out = ca.logic_or(out, item.to_sx())
-        return out
-
-
-@dataclass(frozen=True, eq=False)
-class Not:
-    item: "BoolExpr"
-
-    def to_sx(self) -> ca.SX:
-        return ca.logic_not(self.item.to_sx())
-
-
-@dataclass(frozen=True, eq=False)
-class Const:
-    value: bool
-
-    def to_sx(self) -> ca.SX:
-        return ca.SX(1.0 if self.value else 0.0)
-
-
-@dataclass(frozen=True, eq=False)
-class IfElse:
-    cond: "BoolExpr"
-    then: "BoolExpr"
-    other: "BoolExpr"
-
-    def to_sx(self) -> ca.SX:
-        return ca.if_else(self.cond.to_sx(), self.then.to_sx(), self.other.to_sx())
-
-
-BoolExpr = Union[Relation, And, Or, Not, Const, IfElse]
-Parsed = Union[ca.SX, Relation, And, Or, Not, Const, IfElse]
-
-
-def is_bool(value: object) -> bool:
-    return isinstance(value, (Relation, And, Or, Not, Const, IfElse))
-
-
-def relations(node: BoolExpr) -> list[Relation]:
-    """The relation atoms of a condition, in reading order."""
-    if isinstance(node, Relation):
-        return [node]
-    if isinstance(node, (And, Or)):
-        return [r for item in node.items for r in relations(item)]
-    if isinstance(node, Not):
-        return relations(node.item)
-    if isinstance(node, IfElse):
-        return relations(node.cond) + relations(node.then) + relations(node.other)
-    return []
-
-
-class RelationKinds:
-    """The tolerant truth of relations of the given kinds (docs/semantics.md): le holds
-    while g <= tol, lt while g < -tol, eq while |g| <= tol, ne while |g| > tol.  The one
-    implementation the simulator and the verification checks share."""
-
-    def __init__(self, kinds: Sequence[str], tol: float) -> None:
-        kinds = np.array(list(kinds), dtype=object)
-        self.tol = tol
-        self.le, self.lt = kinds == "le", kinds == "lt"
-        self.eq, self.ne = kinds == "eq", kinds == "ne"
-        self.ordered = self.le | self.lt
-        self.has_eq = bool((self.eq | self.ne).any())
-        # le: g <= tol and lt: g < -tol, as one comparison against per-relation bounds.
-        self.upper = np.where(self.le, np.nextafter(tol, np.inf), -tol)
-
-    def truth(self, g: np.ndarray) -> np.ndarray:
-        """Truth of each relation (last axis of g)."""
-        if not self.has_eq:
-            return g < self.upper
-        out = np.empty(np.shape(g), dtype=bool)
-        out[..., self.ordered] = g[..., self.ordered] < self.upper[self.ordered]
-        out[..., self.eq] = np.abs(g[..., self.eq]) <= self.tol
-        out[..., self.ne] = np.abs(g[..., self.ne]) > self.tol
-        return out
-
-
-def condition_holds(node: "BoolExpr", truth: Sequence[bool]) -> bool:
-    """A condition from the truth of its relations, given in ``relations(node)`` order."""
-    values = iter(truth)
-    positions = {id(rel): next(values) for rel in relations(node)}
-
-    def ev(n) -> bool:
-        if isinstance(n, Relation):
-            return bool(positions[id(n)])
-        if isinstance(n, And):
-            return all(ev(i) for i in n.items)
-        if isinstance(n, Or):
-            return any(ev(i) for i in n.items)
-        if isinstance(n, Not):
-            return not ev(n.item)
-        if isinstance(n, IfElse):
-            return ev(n.then) if ev(n.cond) else ev(n.other)
-        return bool(n.value)
-
-    return ev(node)
-
-
 # ------------------------------------------------------------------ parsing
+
+#: What :func:`parse` gives: a number (SX) or a condition.
+Parsed = Union[ca.SX, Relation, And, Or, Not, Const, IfElse]
 
 
 @dataclass

@@ -21,7 +21,7 @@ from scipy import integrate
 from .analysis import TransitionInfo, parameter_vector
 from .compile import Evaluator, compiled
 from .errors import ModelError, SimulationError
-from .expr import relations
+from .conditions import relations
 from .locate import Scanner
 from .model import Automaton
 from .runtime import ModeRuntime, Recorder, choose, finite

@@ -14,7 +14,7 @@ import numpy as np
 from .analysis import ModeInfo, TransitionInfo
 from .compile import Evaluator
 from .crossing import split
-from .expr import RelationKinds, relations
+from .conditions import RelationKinds, relations
 from .trajectory import Segment
 
 EPS = float(np.finfo(float).eps)

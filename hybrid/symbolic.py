@@ -22,7 +22,8 @@ import casadi as ca
 from .analysis import Analysis, parameter_vector
 from .compile import analysis_of
 from .errors import ModelError
-from .expr import BoolExpr, Scope, parse_condition, parse_number, to_text
+from .conditions import BoolExpr
+from .expr import Scope, parse_condition, parse_number, to_text
 from .model import Automaton
 
 

@@ -7,7 +7,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hybrid import ModelError
-from hybrid.expr import FUNCTIONS, Scope, parse, parse_condition, parse_number, relations, symbols, to_text
+from hybrid.conditions import relations
+from hybrid.expr import FUNCTIONS, Scope, parse, parse_condition, parse_number, symbols, to_text
 
 X, Y = symbols("x y")
 H = [ca.SX.sym(f"h[{k}]") for k in range(3)]

@@ -15,7 +15,7 @@ import numpy as np
 from hypothesis import HealthCheck, find, settings
 from hypothesis.errors import NoSuchExample
 
-from hybrid.expr import RelationKinds, condition_holds, relations
+from hybrid.conditions import RelationKinds, condition_holds, relations
 
 from .nlp import maximize
 from .report import Finding, Report
@@ -185,7 +185,7 @@ def check_lyapunov(automaton: hybrid.Automaton, V: Any, region: Region, modes: S
 
 
 def _conjuncts(node) -> list | None:
-    from hybrid.expr import And, Relation
+    from hybrid.conditions import And, Relation
 
     if isinstance(node, Relation):
         return [node]

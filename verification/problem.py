@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 import hybrid
-from hybrid.expr import And, Const, IfElse, Not, Or, Relation, condition_holds, relations
+from hybrid.conditions import And, Const, IfElse, Not, Or, Relation, condition_holds, relations
 
 from .boxes import Problem
 from .intervals import polynomial_terms

@@ -13,7 +13,7 @@ import hybrid
 import networkx as nx
 import numpy as np
 
-from hybrid.expr import RelationKinds, condition_holds, relations
+from hybrid.conditions import RelationKinds, condition_holds, relations
 
 from .lyapunov import TOL
 from .report import Finding, Report
