@@ -44,15 +44,20 @@ class Relation:
         return self.sx
 
 
+def _joined(items: tuple, join) -> ca.SX:
+    """The items' SX joined left to right by ``join`` (ca.logic_and or ca.logic_or)."""
+    out = items[0].to_sx()
+    for item in items[1:]:
+        out = join(out, item.to_sx())
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class And:
     items: tuple["BoolExpr", ...]
 
     def to_sx(self) -> ca.SX:
-        out = self.items[0].to_sx()
-        for item in self.items[1:]:
-            out = ca.logic_and(out, item.to_sx())
-        return out
+        return _joined(self.items, ca.logic_and)
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,10 +65,7 @@ class Or:
     items: tuple["BoolExpr", ...]
 
     def to_sx(self) -> ca.SX:
-        out = self.items[0].to_sx()
-        for item in self.items[1:]:
-            out = ca.logic_or(out, item.to_sx())
-        return out
+        return _joined(self.items, ca.logic_or)
 
 
 @dataclass(frozen=True, eq=False)
